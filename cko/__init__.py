@@ -1,0 +1,20 @@
+"""cko: design and fabrication of conical Kresling origami (CKO).
+
+The science follows L. Lu et al., "Conical Kresling origami and its
+applications to curvature and energy programming" (the paper, in
+``shared/paper``); equation numbers in docstrings are the paper's.
+
+Conventions, stated once: lengths in any consistent unit (results scale with
+them), angles in radians, energies dimensionless ``Ubar = U / (EA c)``.
+"""
+
+from .errors import CkoError, InvalidParameterError, InvalidUnitError
+from .unit import Units, flat_cell, ring_radius, valley_length
+from .energy import (bar_balance, crease_lengths, crease_lengths_sq, energy, energy_bar,
+                     energy_gradient, energy_hessian)
+from .states import (KINDS, StateSet, balance_height, folded_flat_stationary_points,
+                     folded_flat_twist, saddle_point, stable_states, zero_energy_states)
+from .classify import CASES, PHASES, case_code, classification_label, phase_code, self_locking
+from .analysis import State, Transition, UnitAnalysis, analyze_unit, transitions
+
+__version__ = "0.1.0"

@@ -1,0 +1,112 @@
+"""Command-line interface: a thin layer over the Python API.
+
+Exit codes: 0 success; 2 invalid input (one line on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .errors import CkoError
+
+__all__ = ["main", "EXIT_OK", "EXIT_INVALID"]
+
+EXIT_OK = 0
+#: Invalid input: a bad option, a malformed number, an invalid unit.
+EXIT_INVALID = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code :data:`EXIT_INVALID`."""
+
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(EXIT_INVALID)
+
+
+def _number(text):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _format_state(i, s):
+    return f"  {i}  {s.kind:<12} h = {s.h:<12.6g} phi = {s.phi:<10.6g} energy = {s.energy:.6g}"
+
+
+def _print_analysis(r, out):
+    yes = lambda x: "yes" if x else "no"
+    print(f"CKO unit: n = {r.n}, a = {r.a:g}, b = {r.b:g}, c = {r.c:g}, beta = {r.beta:g} rad", file=out)
+    print(f"  valley crease d = {r.d:.6g}, lambda = {r.lam:.6g}", file=out)
+    case = "does not apply (no zero-energy state)" if r.case is None else r.case
+    print(f"classification: {r.classification}", file=out)
+    print(f"case (section 2b): {case}", file=out)
+    f = r.flags
+    print(f"flat-foldable (c = c_fs): {yes(f['flat_foldable'])}; isosceles trapezoid: "
+          f"{yes(f['isosceles_trapezoid'])}; self-locking: {yes(f['self_locking'])}", file=out)
+    print("stable states (h in the length unit of a, b, c; phi in rad; energy U/(EA c)):", file=out)
+    for i, s in enumerate(r.stable_states, 1):
+        print(_format_state(i, s), file=out)
+    if r.saddle is None:
+        print("saddle (h0, phi0): none", file=out)
+    else:
+        print(f"saddle (h0, phi0) = ({r.saddle.h:.6g}, {r.saddle.phi:.6g}), energy {r.saddle.energy:.6g}", file=out)
+    print("energy barrier: " + ("none" if r.barrier is None else f"{r.barrier:.6g} (U/(EA c))"), file=out)
+
+
+def _cmd_analyze(args, out):
+    from .analysis import analyze_unit
+
+    r = analyze_unit(args.n, args.a, args.b, args.c, args.beta)
+    if args.json:
+        json.dump(r.to_dict(), out)
+        out.write("\n")
+    else:
+        _print_analysis(r, out)
+
+
+def _cmd_figures(args, out):
+    from .figures import write_figures
+
+    for path in write_figures(args.out, progress=lambda msg: print(msg, file=sys.stderr)):
+        print(path, file=out)
+
+
+def build_parser():
+    p = _Parser(prog="cko", description="Conical Kresling origami: analysis and design.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    a = sub.add_parser("analyze", help="stable states, classification and barrier of one unit")
+    for name, help_ in (("n", "cells per layer (integer >= 3)"), ("a", "top edge length"),
+                        ("b", "bottom edge length"), ("c", "mountain crease length"),
+                        ("beta", "angle between bottom edge and mountain crease, radians")):
+        a.add_argument(f"--{name}", type=_number, required=True, help=help_)
+    a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.set_defaults(run=_cmd_analyze)
+    f = sub.add_parser("figures", help="PNGs in the spirit of figures 4-7 of the paper")
+    f.add_argument("--out", required=True, help="output directory")
+    f.set_defaults(run=_cmd_figures)
+    return p
+
+
+def main(argv=None, out=None):
+    """Entry point of the ``cko`` console script; returns the exit code."""
+    out = sys.stdout if out is None else out
+    args = build_parser().parse_args(argv)
+    try:
+        args.run(args, out)
+    except CkoError as exc:
+        sys.stderr.write(f"cko {args.command}: error: {exc}\n")
+        return EXIT_INVALID
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
+
+
+def main_exit():
+    """Console-script wrapper: exit with :func:`main`'s code."""
+    sys.exit(main())

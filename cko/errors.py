@@ -1,0 +1,31 @@
+"""The project's error hierarchy.
+
+Every error raised on purpose by ``cko`` derives from :class:`CkoError`; each
+subclass also inherits the matching builtin, so callers may catch either
+``cko.InvalidUnitError`` or plain ``ValueError`` (the pattern of ezdxf's
+``DXFValueError``).
+"""
+
+from __future__ import annotations
+
+__all__ = ["CkoError", "InvalidUnitError", "InvalidParameterError"]
+
+
+class CkoError(Exception):
+    """Root of all errors raised by ``cko``."""
+
+
+class InvalidParameterError(CkoError, ValueError):
+    """A parameter has a value outside its documented range.
+
+    The message names the parameter, its value and the violated condition.
+    """
+
+
+class InvalidUnitError(InvalidParameterError):
+    """The parameters ``(n, a, b, c, beta)`` do not describe a valid CKO unit.
+
+    Raised when ``n < 3``, a length is not positive, ``beta`` is outside
+    ``(0, pi)``, or the flat quadrilateral cell does not exist or is not
+    convex.
+    """

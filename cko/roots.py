@@ -1,0 +1,78 @@
+"""Vectorised bracketed scalar root finding used by the state solvers.
+
+Every root of the unit model is found inside a bracket that is proven to hold
+it (the bracket and its proof are given where the function is called), and
+polished by Chandrupatla's method (``scipy.optimize.elementwise.find_root``),
+which never leaves its bracket: no blind Newton, no initial guess.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize.elementwise import find_root
+
+from .tolerances import ROOT_XRTOL
+
+__all__ = ["bracketed_root", "balance_root_sq"]
+
+
+def bracketed_root(f, lo, hi, args=()):
+    """Roots of ``f`` on brackets ``[lo, hi]`` (arrays), elementwise.
+
+    Requires ``sign(f(lo)) == -sign(f(hi))`` or a zero at an end; ends where
+    ``f`` is exactly zero are returned as they are.  Empty input is allowed.
+
+    Returns
+    -------
+    x : ndarray
+        Roots, same shape as ``lo``.
+    """
+    lo, hi = np.broadcast_arrays(np.asarray(lo, float), np.asarray(hi, float))
+    if lo.size == 0:
+        return np.empty(lo.shape)
+    args = tuple(np.broadcast_to(np.asarray(a), lo.shape) for a in args)
+    flo, fhi = f(lo, *args), f(hi, *args)
+    out = np.where(flo == 0.0, lo, np.where(fhi == 0.0, hi, np.nan))
+    todo = np.isnan(out) & (lo < hi)
+    out = np.where(~todo & np.isnan(out), 0.5 * (lo + hi), out)
+    if np.any(todo):
+        sub = tuple(a[todo] for a in args)
+        res = find_root(f, (lo[todo], hi[todo]), args=sub,
+                        tolerances=dict(xrtol=ROOT_XRTOL, xatol=0.0, fatol=0.0, frtol=0.0))
+        out[todo] = res.x
+    return out
+
+
+def _balance_residual(s, A, B, K):
+    # K - 1/sqrt(s + A) - 1/sqrt(s + B), increasing and concave in s.
+    with np.errstate(divide="ignore"):
+        return K - 1.0 / np.sqrt(s + A) - 1.0 / np.sqrt(s + B)
+
+
+def balance_root_sq(A, B, K):
+    """Root ``s >= 0`` of ``K - (s + A)^(-1/2) - (s + B)^(-1/2) = 0``.
+
+    This is the axial balance (2.9) on a line ``phi = const`` with
+    ``s = h^2``, ``A = c~^2(0, phi)``, ``B = d~^2(0, phi)`` and
+    ``K = 1/c + 1/d``.  The residual increases strictly with ``s``, so there is
+    at most one root, and one exactly when the residual at ``s = 0`` is
+    negative.  Bracket: with ``m = min(A, B)``, ``M = max(A, B)`` the residual
+    is ``<= 0`` at ``4/K^2 - M`` and ``>= 0`` at ``4/K^2 - m``.
+
+    Returns
+    -------
+    s : ndarray
+        The root, or 0 where the residual is ``>= 0`` at ``s = 0`` (then the
+        energy along the line increases from ``h = 0`` on).
+    has_root : ndarray of bool
+    """
+    A, B, K = np.broadcast_arrays(*(np.asarray(x, float) for x in (A, B, K)))
+    has_root = _balance_residual(0.0, A, B, K) < 0.0
+    q = 4.0 / (K * K)
+    lo = np.maximum(q - np.maximum(A, B), 0.0)
+    hi = np.maximum(q - np.minimum(A, B), 0.0)
+    s = np.zeros(A.shape)
+    if np.any(has_root):
+        s[has_root] = bracketed_root(_balance_residual, lo[has_root], hi[has_root],
+                                     args=(A[has_root], B[has_root], K[has_root]))
+    return s, has_root

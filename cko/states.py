@@ -1,0 +1,415 @@
+"""Every stable state of a CKO unit, vectorised over arrays of units.
+
+Section 2(b) of the paper.  The energy ``U(h, phi)`` of (2.2) is even in
+``h`` (it depends on ``h^2`` only), so on the domain ``h >= 0``,
+``0 <= phi <= phi_s`` (2.6) its critical points are exactly:
+
+- interior, ``h > 0``: by (2.11)-(2.12) either the zero-energy states
+  (2.15)-(2.18) or the point ``(h0, phi0)`` on ``phi0 = pi/2 - pi/n``, whose
+  height solves (2.9);
+- on ``h = 0`` (the folded-flat plane, a natural boundary because ``U`` is
+  even in ``h``): the roots of (2.10) at ``h = 0``;
+- on the walls ``phi = 0`` and ``phi = phi_s`` (crease lines would cross
+  beyond them): the root of (2.9) along the wall, a constrained minimum when
+  the torque pushes into the wall.
+
+Each candidate is classified by its gradient and analytic Hessian, so the
+list is complete by construction, not by sampling from initial guesses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tolerances as tol
+from .energy import crease_lengths, energy_bar, energy_gradient, energy_hessian, _tension_terms
+from .roots import balance_root_sq, bracketed_root
+from .unit import Units
+
+__all__ = [
+    "KINDS",
+    "StateSet",
+    "zero_energy_states",
+    "balance_height",
+    "saddle_point",
+    "folded_flat_stationary_points",
+    "stable_states",
+]
+
+#: Kinds of stable states, in order of precedence when two candidates coincide.
+KINDS = ("zero-energy", "folded-flat", "prestressed", "contact")
+ZERO, FOLDED, PRESTRESSED, CONTACT = range(4)
+NONE = -1
+
+
+def zero_energy_states(units: Units):
+    """The zero-energy states (2.15)-(2.18).
+
+    ``sin(phi + pi/n) = lambda``; writing ``phi_{1,2} = phi0 -+ delta`` with
+    ``delta = atan2(sqrt((1 - lambda)(1 + lambda)), lambda)`` keeps full
+    accuracy as ``lambda -> 1``, where ``asin`` loses half the digits
+    (``1 - lambda`` is formed from the inputs, :attr:`Units.one_minus_lam`).
+    ``h_k^2 = c^2 - (R - r)^2 - 4 r R sin^2(phi_k / 2)`` ((2.16), (2.17) with
+    ``r^2 + R^2 - 2 r R cos = (R - r)^2 + 4 r R sin^2(phi/2)``).
+
+    Returns
+    -------
+    h, phi : (..., 2) ndarray
+        Heights (length units) and twists (radians) of states 1 and 2, NaN
+        where a state does not exist in the domain.  Within
+        ``LAMBDA_ATOL`` of ``lambda = 1`` the two states are one (2.18),
+        returned as state 1 at ``phi0``.
+    """
+    om = units.one_minus_lam
+    lam = units.lam
+    merged = np.abs(om) <= tol.LAMBDA_ATOL
+    real = (om >= 0.0) | merged
+    with np.errstate(invalid="ignore"):
+        kappa = np.sqrt(np.clip(om, 0.0, None) * (1.0 + lam))
+    delta = np.where(merged, 0.0, np.arctan2(kappa, lam))
+    phi1 = units.phi0 - delta
+    phi2 = units.phi0 + delta
+    # Isosceles trapezoid (remark 2.1): phi1 = 0 and phi2 = phi_s exactly.
+    trap = units.is_trapezoid
+    phi1 = np.where(trap, 0.0, phi1)
+    phi2 = np.where(trap, units.phi_s, phi2)
+    in_domain = real & (phi1 >= -tol.ANGLE_ATOL)
+    phi1 = np.clip(phi1, 0.0, units.phi_s)
+    phi2 = np.clip(phi2, 0.0, units.phi_s)
+    phi = np.stack([phi1, phi2], axis=-1)
+    off = np.sqrt(units.ring_offset_sq)[..., None]
+    c = units.c[..., None]
+    h_sq = (c - off) * (c + off) - 4.0 * units.rR[..., None] * np.sin(0.5 * phi) ** 2
+    h_sq = np.where(np.abs(h_sq) <= tol.GEOMETRY_RTOL * units.length_scale_sq[..., None], 0.0, h_sq)
+    ok = in_domain[..., None] & (h_sq >= 0.0)
+    ok[..., 1] &= ~merged
+    with np.errstate(invalid="ignore"):
+        h = np.where(ok, np.sqrt(np.where(ok, h_sq, 0.0)), np.nan)
+    return h, np.where(ok, phi, np.nan)
+
+
+def balance_height(units: Units, phi):
+    """Height where the axial balance (2.9) holds on the line ``phi = const``.
+
+    Returns
+    -------
+    h : ndarray
+        The unique root ``h > 0`` of ``1/c - 1/c~ + 1/d - 1/d~ = 0``, or 0 where
+        there is none (the energy then increases with ``h`` from ``h = 0``).
+    has_root : ndarray of bool
+    """
+    phi = np.broadcast_to(np.asarray(phi, float), units.shape)
+    ct, dt = crease_lengths(units, 0.0, phi)
+    s, has_root = balance_root_sq(ct * ct, dt * dt, 1.0 / units.c + 1.0 / units.d)
+    return np.sqrt(s), has_root
+
+
+def saddle_point(units: Units):
+    """The stationary point ``(h0, phi0)``: ``phi0 = pi/2 - pi/n`` and (2.9).
+
+    Returns
+    -------
+    h0, phi0 : ndarray
+        ``h0`` is NaN where (2.9) has no root ``h > 0`` on ``phi = phi0``.
+    """
+    h0, ok = balance_height(units, units.phi0)
+    return np.where(ok, h0, np.nan), np.asarray(units.phi0, float)
+
+
+def _edge_torque_and_slope(phi, n, c, d, rR, off_sq):
+    """(2.10) at ``h = 0`` divided by ``n r R / c``, and its derivative in ``phi``.
+
+    ``G = (1/c - 1/c~) sin(phi) + (1/d - 1/d~) sin(psi)`` with
+    ``psi = phi + 2 pi/n``.  Only ``sin(phi/2)`` and ``cos(phi/2)`` are
+    evaluated; the other angles follow by the double-angle and addition
+    formulas (this scan is the hot path of :func:`stable_states`).
+    """
+    x, y = np.sin(0.5 * phi), np.cos(0.5 * phi)
+    sp, cp = np.sin(np.pi / n), np.cos(np.pi / n)
+    xs = x * cp + y * sp              # sin(psi/2)
+    ys = y * cp - x * sp              # cos(psi/2)
+    u = np.sqrt(off_sq + 4.0 * rR * x * x)
+    v = np.sqrt(off_sq + 4.0 * rR * xs * xs)
+    s1, c1 = 2.0 * x * y, 1.0 - 2.0 * x * x
+    s2, c2 = 2.0 * xs * ys, 1.0 - 2.0 * xs * xs
+    tc, td = 1.0 / c - 1.0 / u, 1.0 / d - 1.0 / v
+    G = tc * s1 + td * s2
+    dG = rR * (s1 * s1 / u ** 3 + s2 * s2 / v ** 3) + tc * c1 + td * c2
+    return G, dG
+
+
+def _edge_torque(phi, *args):
+    return _edge_torque_and_slope(phi, *args)[0]
+
+
+def _edge_torque_slope(phi, *args):
+    return _edge_torque_and_slope(phi, *args)[1]
+
+
+def _kinematic_twist(units: Units, length, shift):
+    """Twist where a crease of rest length ``length`` has that length at ``h = 0``.
+
+    Solves ``(R - r)^2 + 4 r R sin^2((phi + shift)/2) = length^2`` for
+    ``phi + shift`` in ``[0, pi]``: 0 if the crease is longer than ``length``
+    everywhere, pi if shorter everywhere.
+    """
+    x = (length ** 2 - units.ring_offset_sq) / (4.0 * units.rR)
+    return 2.0 * np.arcsin(np.sqrt(np.clip(x, 0.0, 1.0))) - shift
+
+
+def folded_flat_twist(units: Units, stationary=False):
+    """``phi_f``, the twist of the folded-flat state ``h = 0``.
+
+    With ``stationary=False``: the kinematic twist at which ``c~(0, phi) = c``
+    (``theta`` of the AFC boundary of figure 4; ``phi_f = phi_s`` exactly when
+    ``c = c_fs``, case 1).  With ``stationary=True``: the paper's definition
+    below (2.10), the folded-flat stationary point, i.e. the first root of
+    (2.10) at ``h = 0`` that is not an energy maximum along ``phi`` (NaN if
+    none); this is the ``phi_f`` that decides cases 3(i)-(iii).
+    """
+    if not stationary:
+        return _kinematic_twist(units, units.c, 0.0)
+    pe = folded_flat_stationary_points(units)
+    hh, hp, pp = energy_hessian(_expand(units), 0.0, np.nan_to_num(pe))
+    return np.min(np.where(pp >= 0.0, pe, np.inf), axis=-1)
+
+
+def folded_flat_stationary_points(units: Units):
+    """All roots of (2.10) on the folded-flat plane ``h = 0``.
+
+    ``dU/dphi (0, phi) = (n r R/c) [(1/c - 1/c~) sin phi + (1/d - 1/d~) sin(phi + 2pi/n)]``.
+    Both sines are ``>= 0`` on ``[0, phi_s]`` and ``c~``, ``d~`` increase with
+    ``phi``, so roots lie only between ``phi_f`` (``c~ = c``) and ``phi_d``
+    (``d~ = d``), where the two crease terms have opposite signs.  That
+    interval is scanned at ``EDGE_SCAN_POINTS`` points; sign changes of the
+    torque and of its slope (a root pair inside one cell) give brackets,
+    each polished by Chandrupatla's method.
+
+    Returns
+    -------
+    phi : (..., K) ndarray
+        Roots sorted, NaN padded (``K >= 1``).
+    """
+    flat = units.ravel()
+    N = flat.size
+    pf = folded_flat_twist(flat)
+    pd = _kinematic_twist(flat, flat.d, 2.0 * np.pi / flat.n)
+    lo = np.clip(np.minimum(pf, pd), 0.0, flat.phi_s)
+    hi = np.clip(np.maximum(pf, pd), 0.0, flat.phi_s)
+    M = tol.EDGE_SCAN_POINTS
+    t = np.linspace(0.0, 1.0, M)
+    grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+    args = (flat.n[:, None], flat.c[:, None], flat.d[:, None], flat.rR[:, None], flat.ring_offset_sq[:, None])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        G, dG = _edge_torque_and_slope(grid, *args)
+    sG = np.sign(G)
+    # 1. exact zeros on the grid; 2. sign changes; 3. extrema with a sign flip.
+    rows, cols = np.nonzero(sG == 0.0)
+    roots_u = [rows]
+    roots_x = [grid[rows, cols]]
+    change = sG[:, :-1] * sG[:, 1:] < 0.0
+    r1, c1 = np.nonzero(change)
+    same = (sG[:, :-1] * sG[:, 1:] > 0.0) & (np.sign(dG[:, :-1]) * np.sign(dG[:, 1:]) < 0.0)
+    r2, c2 = np.nonzero(same)
+    if r2.size:
+        sub = tuple(np.broadcast_to(a, grid.shape)[r2, c2] for a in args)
+        xm = bracketed_root(_edge_torque_slope, grid[r2, c2], grid[r2, c2 + 1], args=sub)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gm = _edge_torque(xm, *sub)
+        flip = np.sign(gm) * sG[r2, c2] < 0.0
+        r2, c2, xm = r2[flip], c2[flip], xm[flip]
+    else:
+        xm = np.empty(0)
+    b_u = np.concatenate([r1, r2, r2])
+    b_lo = np.concatenate([grid[r1, c1], grid[r2, c2], xm])
+    b_hi = np.concatenate([grid[r1, c1 + 1], xm, grid[r2, c2 + 1]])
+    if b_u.size:
+        sub = tuple(np.broadcast_to(a, grid.shape)[b_u, 0] for a in args)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = bracketed_root(_edge_torque, b_lo, b_hi, args=sub)
+        roots_u.append(b_u)
+        roots_x.append(x)
+    ru = np.concatenate(roots_u)
+    rx = np.concatenate(roots_x)
+    counts = np.bincount(ru, minlength=N)
+    K = max(1, int(counts.max()) if N else 1)
+    out = np.full((N, K), np.nan)
+    if ru.size:
+        order = np.lexsort((rx, ru))
+        ru, rx = ru[order], rx[order]
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        slot = np.arange(ru.size) - start[ru]
+        out[ru, slot] = rx
+    return out.reshape(units.shape + (K,))
+
+
+@dataclass(frozen=True)
+class StateSet:
+    """Stable states of an array of units (padded arrays).
+
+    Attributes
+    ----------
+    h, phi, energy : (..., K) ndarray
+        Height (length units), twist (radians) and ``Ubar = U/(EA c)`` of
+        each stable state, NaN padded, sorted by ``phi`` (then by ``h``
+        descending).
+    kind : (..., K) int ndarray
+        Index into :data:`KINDS`; -1 for padding.
+    saddle_h, saddle_phi, saddle_energy : ndarray
+        The saddle ``(h0, phi0)`` where it exists and is a saddle, else NaN.
+    h0 : ndarray
+        Height of the stationary point ``(h0, phi0)`` whatever its type (NaN
+        if (2.9) has no root on ``phi0``).
+    """
+
+    h: np.ndarray
+    phi: np.ndarray
+    energy: np.ndarray
+    kind: np.ndarray
+    saddle_h: np.ndarray
+    saddle_phi: np.ndarray
+    saddle_energy: np.ndarray
+    h0: np.ndarray
+
+    @property
+    def count(self):
+        """Number of stable states per unit."""
+        return np.sum(self.kind >= 0, axis=-1)
+
+    def count_kind(self, kind):
+        return np.sum(self.kind == KINDS.index(kind) if isinstance(kind, str) else self.kind == kind, axis=-1)
+
+
+def _curvature_scales(units: Units, h, phi):
+    """Sums of absolute values of the terms of ``U_hh`` and ``U_phiphi``."""
+    ct, dt = crease_lengths(units, h, phi)
+    psi_d = phi + 2.0 * np.pi / units.n
+    k = units.n / units.c
+    rR = units.rR
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tsum = 1.0 / units.c + 1.0 / ct + 1.0 / units.d + 1.0 / dt
+        s_hh = k * (tsum + h * h * (1.0 / ct ** 3 + 1.0 / dt ** 3))
+        s_pp = k * (rR * rR * (np.sin(phi) ** 2 / ct ** 3 + np.sin(psi_d) ** 2 / dt ** 3)
+                    + rR * (np.abs(np.cos(phi)) * (1.0 / units.c + 1.0 / ct)
+                            + np.abs(np.cos(psi_d)) * (1.0 / units.d + 1.0 / dt)))
+    return s_hh, s_pp
+
+
+def _torque_scale(units: Units, h, phi):
+    ct, dt = crease_lengths(units, h, phi)
+    psi_d = phi + 2.0 * np.pi / units.n
+    with np.errstate(divide="ignore"):
+        return (units.n * units.rR / units.c) * (np.abs(np.sin(phi)) * (1.0 / units.c + 1.0 / ct)
+                                                + np.abs(np.sin(psi_d)) * (1.0 / units.d + 1.0 / dt))
+
+
+def _hessian_type(units: Units, h, phi):
+    """+1 strict minimum, -1 saddle (indefinite), 0 degenerate or maximum."""
+    hh, hp, pp = energy_hessian(units, h, phi)
+    s_hh, s_pp = _curvature_scales(units, h, phi)
+    det = hh * pp - hp * hp
+    det_scale = s_hh * s_pp
+    ctol = tol.CURVATURE_RTOL
+    with np.errstate(invalid="ignore"):
+        is_min = (hh > ctol * s_hh) & (pp > ctol * s_pp) & (det > ctol * det_scale)
+        is_saddle = det < -ctol * det_scale
+    return np.where(is_min, 1, np.where(is_saddle, -1, 0))
+
+
+def stable_states(units: Units) -> StateSet:
+    """Every stable state of every unit, with its kind (see :data:`KINDS`).
+
+    Kinds: ``zero-energy`` (2.15)-(2.18); ``folded-flat``: ``h = 0``,
+    non-zero energy, a strict minimum at a root of (2.10); ``prestressed``:
+    the point ``(h0, phi0)`` when it is a strict minimum (e.g. ``lambda > 1``);
+    ``contact``: a constrained minimum on ``phi = 0`` or ``phi = phi_s``.
+
+    Parameters
+    ----------
+    units : Units
+
+    Returns
+    -------
+    StateSet
+
+    Examples
+    --------
+    >>> s = stable_states(Units(6, 1.0, 2.0, 5.0, 1.5))
+    >>> [round(float(x), 4) for x in s.h[s.kind >= 0]]
+    [4.8924, 4.3185]
+    """
+    shape = units.shape
+    # --- candidate minima: (h, phi, kind, valid) columns
+    cand_h, cand_phi, cand_kind, cand_ok = [], [], [], []
+
+    def add(h, phi, kind, ok):
+        cand_h.append(np.broadcast_to(np.asarray(h, float), shape))
+        cand_phi.append(np.broadcast_to(np.asarray(phi, float), shape))
+        cand_kind.append(kind)
+        cand_ok.append(np.broadcast_to(ok, shape))
+
+    hz, pz = zero_energy_states(units)
+    for k in range(2):
+        add(hz[..., k], pz[..., k], ZERO, ~np.isnan(hz[..., k]))
+
+    h0, phi0 = saddle_point(units)
+    has0 = ~np.isnan(h0)
+    h0f = np.where(has0, h0, 1.0)
+    type0 = _hessian_type(units, h0f, phi0)
+    e0 = energy_bar(units, h0f, phi0)
+    add(h0f, phi0, PRESTRESSED, has0 & (type0 == 1))
+    is_saddle = has0 & (type0 == -1)
+
+    pe = folded_flat_stationary_points(units)
+    for k in range(pe.shape[-1]):
+        p = pe[..., k]
+        okp = ~np.isnan(p)
+        pf = np.where(okp, p, 0.0)
+        add(0.0, pf, FOLDED, okp & (_hessian_type(units, 0.0, pf) == 1))
+
+    for wall, sign in ((np.zeros(shape), 1.0), (units.phi_s, -1.0)):
+        hw, _ = balance_height(units, wall)
+        _, gphi = energy_gradient(units, hw, wall)
+        pushes = sign * gphi > tol.GRADIENT_RTOL * _torque_scale(units, hw, wall)
+        add(hw, wall, CONTACT, pushes)
+
+    H = np.stack(cand_h, axis=-1)
+    P = np.stack(cand_phi, axis=-1)
+    K = np.broadcast_to(np.array(cand_kind), H.shape).copy()
+    OK = np.stack(cand_ok, axis=-1).copy()
+    # --- merge coincident candidates (keep the one of highest precedence)
+    scale = np.sqrt(units.length_scale_sq)[..., None]
+    m = H.shape[-1]
+    for i in range(m):
+        for j in range(m):
+            if i == j:
+                continue
+            same = (np.abs(H[..., i] - H[..., j]) <= tol.STATE_MERGE_RTOL * scale[..., 0]) & \
+                   (np.abs(P[..., i] - P[..., j]) <= tol.STATE_MERGE_RTOL)
+            worse = (K[..., j] > K[..., i]) | ((K[..., j] == K[..., i]) & (j > i))
+            OK[..., j] &= ~(same & OK[..., i] & worse)
+    Hm = np.where(OK, H, np.nan)
+    Pm = np.where(OK, P, np.nan)
+    E = np.where(OK, energy_bar(_expand(units), np.where(OK, H, 0.0), np.where(OK, P, 0.0)), np.nan)
+    E = np.where(OK & (K == ZERO), np.abs(E), E)
+    Km = np.where(OK, K, NONE)
+    # --- sort by phi, then by h descending; compact to the max count
+    order = np.lexsort((-np.nan_to_num(Hm, nan=-np.inf), np.nan_to_num(Pm, nan=np.inf)), axis=-1)
+    take = lambda A: np.take_along_axis(A, order, axis=-1)
+    Hm, Pm, E, Km = take(Hm), take(Pm), take(E), take(Km)
+    width = max(1, int(np.max(np.sum(Km >= 0, axis=-1), initial=0)))
+    return StateSet(
+        h=Hm[..., :width], phi=Pm[..., :width], energy=E[..., :width], kind=Km[..., :width],
+        saddle_h=np.where(is_saddle, h0, np.nan), saddle_phi=np.where(is_saddle, phi0, np.nan),
+        saddle_energy=np.where(is_saddle, e0, np.nan), h0=h0,
+    )
+
+
+def _expand(units: Units):
+    """View of ``units`` with a trailing axis of length 1 (for broadcasting over states)."""
+    new = object.__new__(Units)
+    for name in ("n", "a", "b", "c", "beta"):
+        object.__setattr__(new, name, getattr(units, name)[..., None])
+    return new

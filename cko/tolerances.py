@@ -1,0 +1,88 @@
+"""Every numerical tolerance of ``cko``, each with the reason for its value.
+
+All tolerances are *relative*: they are multiplied by the natural scale of the
+quantity they compare (stated for each), so results do not change when all
+lengths are scaled by 1e-6 or 1e6.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "GEOMETRY_RTOL",
+    "LAMBDA_ATOL",
+    "GRADIENT_RTOL",
+    "CURVATURE_RTOL",
+    "ENERGY_ATOL",
+    "STATE_MERGE_RTOL",
+    "ANGLE_ATOL",
+    "ROOT_XRTOL",
+    "EDGE_SCAN_POINTS",
+    "CONTINUATION_TOL",
+]
+
+#: Relative tolerance for identities between squared lengths, e.g. the test
+#: ``c == c_fs`` (flat-foldable) or ``h_k**2 == 0`` (a zero-energy state lying
+#: exactly on the folded-flat plane).  Scale: ``c**2 + r**2 + R**2``, the sum
+#: of the magnitudes that cancel in ``h**2 = c**2 - r**2 - R**2 + 2 r R cos``.
+#: Inputs are doubles (1e-16) and the cancellation costs at most a few
+#: hundred ulps for ``n <= 1000``; 1e-11 leaves three orders of safety while a
+#: user who types ``sqrt(7)`` to 12 significant digits is still told the unit
+#: is flat-foldable.
+GEOMETRY_RTOL = 1e-11
+
+#: Absolute tolerance on ``lambda`` (dimensionless) for ``lambda == 1`` (the
+#: two zero-energy states merge, (2.18)) and ``lambda == sin(pi/n)``
+#: (isosceles trapezoid, remark 2.1).  ``lambda`` is a ratio of inputs
+#: computed to ~1e-15; states closer than ``sqrt(2e-11) ~ 4e-6`` rad are
+#: separated by an energy barrier below 1e-21 (double precision noise of
+#: ``Ubar``), so calling them one state is the only meaningful answer.
+LAMBDA_ATOL = 1e-11
+
+#: Relative tolerance for "this gradient component is zero": a constrained
+#: minimum on a wall ``phi = 0`` or ``phi = phi_s`` must push into the wall by
+#: more than this.  Scale: the size of the two crease terms whose difference
+#: forms ``dUbar/dphi``.  The terms are computed to ~1e-15 relative; 1e-9
+#: keeps contact states that coincide with zero-energy states from being
+#: reported twice.
+GRADIENT_RTOL = 1e-9
+
+#: Relative tolerance for "this curvature is positive" when classifying a
+#: stationary point by its Hessian.  Scale: the sum of absolute values of the
+#: terms of the Hessian entry.  Degenerate points (curvature zero within this)
+#: are boundary points of the phase diagram, which the paper assigns to the
+#: monostable side (figure 4: boundaries BF and EF are monostable), so they
+#: are not reported as minima.
+CURVATURE_RTOL = 1e-9
+
+#: Absolute tolerance on the dimensionless energy ``Ubar = U/(EA c)`` below
+#: which a state is *zero-energy*.  Closed-form zero-energy states evaluate to
+#: ~1e-30; the smallest genuine prestress of interest (figure 11 barriers are
+#: 1e-4) is 18 orders larger.
+ENERGY_ATOL = 1e-20
+
+#: Relative distance (in ``h / c`` and ``phi`` in radians) below which two
+#: candidate stationary points are the same state.  Larger than the root
+#: solver's accuracy (``ROOT_XRTOL``) by four orders; smaller than any
+#: separation that a barrier above ``ENERGY_ATOL`` can produce.
+STATE_MERGE_RTOL = 1e-8
+
+#: Absolute tolerance (radians) for an angle to lie on the edge of the domain
+#: ``0 <= phi <= phi_s`` (2.6); a closed-form angle that is outside by less
+#: than this is clipped onto the edge.  Angles are computed to ~1e-15.
+ANGLE_ATOL = 1e-12
+
+#: Relative tolerance of the bracketed scalar root solves (Chandrupatla):
+#: near machine precision, since every root polishes a closed-form state.
+ROOT_XRTOL = 4e-16
+
+#: Number of sample points used to bracket the folded-flat stationary points
+#: (roots of (2.10) at ``h = 0``) inside the interval where they can lie.
+#: Pairs of roots closer than one sample spacing are still found because the
+#: scan also brackets the extrema of (2.10).  Against a 6000-point reference
+#: scan of 2.8e5 random units (up to three roots each) 8 points missed none;
+#: 12 leaves a margin.
+EDGE_SCAN_POINTS = 12
+
+#: Newton tolerance of the pseudo-arclength continuation of the quasi-static
+#: paths, relative to the natural scale of the residual.
+CONTINUATION_TOL = 1e-12

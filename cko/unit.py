@@ -1,0 +1,338 @@
+"""Geometry of a CKO unit: one layer of ``n`` congruent quadrilateral cells.
+
+Conventions (``../shared/design/math-notes.md``): lengths in any consistent
+unit (the results scale with them), angles in radians.  A cell has bottom edge
+``b``, top edge ``a``, two mountain creases ``c`` and the angle ``beta``
+between the bottom edge and a mountain crease; the valley crease is the
+diagonal ``d`` (2.1).  In 3D the bottom ring has radius ``R`` and the top ring
+radius ``r`` (2.3); a state is the height ``h`` and relative twist ``phi`` of
+the top ring, on the domain ``h >= 0``, ``0 <= phi <= phi_s`` (2.6).
+
+A :class:`Units` holds arrays of units (any shape, broadcast together), so
+every function of the package works on one unit or on a million.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .errors import InvalidUnitError
+
+__all__ = ["Units", "valley_length", "ring_radius", "flat_cell", "is_valid_unit"]
+
+
+def valley_length(b, c, beta):
+    """Length of the valley crease, (2.1): ``d = sqrt(b^2 + c^2 - 2 b c cos beta)``.
+
+    Evaluated as ``sqrt((b - c)^2 + 4 b c sin^2(beta/2))``, a sum of
+    non-negative terms, which keeps full relative accuracy for ``beta -> 0``.
+
+    Parameters
+    ----------
+    b, c : array_like
+        Bottom edge and mountain crease lengths (length units).
+    beta : array_like
+        Angle between them, radians.
+
+    Returns
+    -------
+    d : ndarray
+        Valley crease length (length units).
+
+    Examples
+    --------
+    >>> float(valley_length(3.0, 4.0, np.pi / 2))
+    5.0
+    """
+    b, c, beta = np.asarray(b, float), np.asarray(c, float), np.asarray(beta, float)
+    return np.sqrt((b - c) ** 2 + 4.0 * b * c * np.sin(0.5 * beta) ** 2)
+
+
+def ring_radius(edge, n):
+    """Circumradius of a regular ``n``-gon of side ``edge``, (2.3).
+
+    ``R = b / (2 sin(pi/n))`` for the bottom ring, ``r = a / (2 sin(pi/n))``
+    for the top ring.
+    """
+    return np.asarray(edge, float) / (2.0 * np.sin(np.pi / np.asarray(n, float)))
+
+
+def flat_cell(a, b, c, beta):
+    """Vertices of the flat quadrilateral cell.
+
+    ``B1 = (0, 0)``, ``B2 = (b, 0)``, ``A1 = c (cos beta, sin beta)`` and
+    ``A2`` at distance ``c`` from ``B2`` and ``a`` from ``A1``, on the side of
+    the valley diagonal ``A1 B2`` away from ``B1``.
+
+    Returns
+    -------
+    vertices : (..., 4, 2) ndarray
+        ``B1, B2, A2, A1`` in counter-clockwise order for a convex cell; NaN
+        where the cell does not exist (``|c - a| < d < c + a`` fails).
+    """
+    a, b, c, beta = np.broadcast_arrays(*(np.asarray(x, float) for x in (a, b, c, beta)))
+    B1 = np.zeros(a.shape + (2,))
+    B2 = np.stack([b, np.zeros_like(b)], axis=-1)
+    A1 = np.stack([c * np.cos(beta), c * np.sin(beta)], axis=-1)
+    D = A1 - B2                                # from B2 to A1, length d
+    d = valley_length(b, c, beta)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = D / d[..., None]
+        x = (c * c - a * a + d * d) / (2.0 * d)  # along B2->A1
+        y = np.sqrt((c - x) * (c + x))           # NaN when the cell does not exist
+    # B1 lies to the left of B2->A1 (cross = b c sin(beta) > 0), so A2 goes right.
+    right = np.stack([u[..., 1], -u[..., 0]], axis=-1)
+    A2 = B2 + x[..., None] * u + y[..., None] * right
+    return np.stack([B1, B2, A2, A1], axis=-2)
+
+
+def _cell_angles(vertices):
+    """Interior angles of quadrilaterals ``(..., 4, 2)`` via ``atan2`` (accurate near 0 and pi)."""
+    P = vertices
+    prev = np.roll(P, 1, axis=-2) - P
+    nxt = np.roll(P, -1, axis=-2) - P
+    cross = nxt[..., 0] * prev[..., 1] - nxt[..., 1] * prev[..., 0]
+    dot = np.sum(nxt * prev, axis=-1)
+    ang = np.arctan2(cross, dot)
+    return np.where(ang < 0, ang + 2.0 * np.pi, ang)
+
+
+def is_valid_unit(n, a, b, c, beta):
+    """Mask of valid units, the conditions :class:`Units` enforces, without raising.
+
+    ``n`` an integer ``>= 3``, lengths finite and ``> 0``, ``0 < beta < pi``,
+    the flat cell exists (``|c - a| < d < c + a``) and is strictly convex.
+    """
+    n, a, b, c, beta = np.broadcast_arrays(*(np.asarray(x, float) for x in (n, a, b, c, beta)))
+    ok = (n >= 3) & (n == np.round(n))
+    for x in (a, b, c):
+        ok &= np.isfinite(x) & (x > 0)
+    ok &= np.isfinite(beta) & (beta > 0) & (beta < np.pi)
+    with np.errstate(invalid="ignore"):
+        d = valley_length(b, c, beta)
+        ok &= (d < a + c) & (d > np.abs(c - a))
+        ok &= np.all(_cell_angles(flat_cell(a, b, c, beta)) < np.pi, axis=-1)
+    return ok
+
+
+def _describe(index, value):
+    return f"{value:.17g}" if index is None else f"{value:.17g} (unit {index})"
+
+
+@dataclass(frozen=True, eq=False)
+class Units:
+    """An array of CKO units, validated on construction.
+
+    Parameters
+    ----------
+    n : int array_like
+        Cells per layer, ``n >= 3``.
+    a, b, c : array_like
+        Top edge, bottom edge and mountain crease lengths (any length unit,
+        > 0).
+    beta : array_like
+        Angle between bottom edge and mountain crease, radians, in ``(0, pi)``.
+
+    All arguments broadcast to a common shape ``shape``.  Derived quantities
+    are attributes computed once: ``d`` (2.1), ``R``, ``r`` (2.3), ``lam``
+    (the paper's ``lambda``, below (2.15)), ``phi_s``, ``phi0``, ``c_fs``.
+
+    Raises
+    ------
+    InvalidUnitError
+        If any unit is invalid; the message names the parameter, its value
+        and the violated condition (and the index for arrays).
+
+    Examples
+    --------
+    >>> u = Units(6, 1.0, 2.0, 5.0, 1.5)
+    >>> round(float(u.d), 4)
+    5.2522
+    """
+
+    n: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    beta: np.ndarray
+
+    def __post_init__(self):
+        arrays = np.broadcast_arrays(
+            np.asarray(self.n), *(np.asarray(x, dtype=float) for x in (self.a, self.b, self.c, self.beta))
+        )
+        n_float = arrays[0].astype(float)
+        is_int = np.isfinite(n_float) & (n_float == np.round(n_float))
+        if not np.all(is_int):
+            where, i = _first_bad(~is_int)
+            raise InvalidUnitError(f"n = {n_float.flat[i]:g}{where} violates the condition: n must be an integer")
+        n_raw = n_float
+        n = n_raw.astype(np.int64)
+        object.__setattr__(self, "n", n)
+        for name, arr in zip(("a", "b", "c", "beta"), arrays[1:]):
+            object.__setattr__(self, name, np.array(arr, dtype=float))
+        self._validate()
+
+    # ------------------------------------------------------------------ validity
+    def _validate(self):
+        checks = [
+            ("n", self.n, self.n >= 3, "n >= 3"),
+            ("a", self.a, np.isfinite(self.a) & (self.a > 0), "a > 0 (finite)"),
+            ("b", self.b, np.isfinite(self.b) & (self.b > 0), "b > 0 (finite)"),
+            ("c", self.c, np.isfinite(self.c) & (self.c > 0), "c > 0 (finite)"),
+            ("beta", self.beta, np.isfinite(self.beta) & (self.beta > 0) & (self.beta < np.pi),
+             "0 < beta < pi (radians)"),
+        ]
+        for name, value, ok, cond in checks:
+            if not np.all(ok):
+                where, i = _first_bad(~ok)
+                raise InvalidUnitError(f"{name} = {_describe(None, float(value.flat[i]))}{where} violates the condition {cond}")
+        a, c, d = self.a, self.c, self.d
+        exists = (d < a + c) & (d > np.abs(c - a))
+        if not np.all(exists):
+            where, i = _first_bad(~exists)
+            raise InvalidUnitError(
+                f"a = {float(a.flat[i]):.17g}{where} violates the condition |c - a| < d < c + a: "
+                f"no flat cell has top edge a with b = {float(self.b.flat[i]):.17g}, c = {float(c.flat[i]):.17g}, "
+                f"beta = {float(self.beta.flat[i]):.17g} (valley crease d = {float(d.flat[i]):.17g})")
+        angles = self.cell_angles
+        convex = np.all(angles < np.pi, axis=-1)
+        if not np.all(convex):
+            where, i = _first_bad(~convex)
+            k = int(np.argmax(angles.reshape(-1, 4)[i]))
+            vertex = ("B1", "B2", "A2", "A1")[k]
+            raise InvalidUnitError(
+                f"a = {float(a.flat[i]):.17g}{where} violates the condition that the cell is convex: "
+                f"with b = {float(self.b.flat[i]):.17g}, c = {float(c.flat[i]):.17g}, "
+                f"beta = {float(self.beta.flat[i]):.17g} the interior angle at {vertex} is "
+                f"{float(angles.reshape(-1, 4)[i, k]):.6g} rad >= pi")
+
+    # --------------------------------------------------------------- properties
+    @property
+    def shape(self):
+        return self.a.shape
+
+    @property
+    def size(self):
+        return self.a.size
+
+    @cached_property
+    def d(self):
+        """Valley crease length, (2.1)."""
+        return valley_length(self.b, self.c, self.beta)
+
+    @cached_property
+    def sin_pn(self):
+        """``sin(pi/n)``."""
+        return np.sin(np.pi / self.n)
+
+    @cached_property
+    def R(self):
+        """Bottom ring radius, (2.3)."""
+        return self.b / (2.0 * self.sin_pn)
+
+    @cached_property
+    def r(self):
+        """Top ring radius, (2.3)."""
+        return self.a / (2.0 * self.sin_pn)
+
+    @cached_property
+    def rR(self):
+        return self.r * self.R
+
+    @cached_property
+    def ring_offset_sq(self):
+        """``(R - r)^2``: squared horizontal distance of ``A_j`` and ``B_j`` at ``phi = 0``."""
+        return (self.R - self.r) ** 2
+
+    @cached_property
+    def phi_s(self):
+        """Locked twist ``pi - 2 pi / n`` (2.6)."""
+        return np.pi - 2.0 * np.pi / self.n
+
+    @cached_property
+    def phi0(self):
+        """Twist of the stationary point ``(h0, phi0)``: ``pi/2 - pi/n`` (2.12)."""
+        return 0.5 * np.pi - np.pi / self.n
+
+    @cached_property
+    def lam(self):
+        """The paper's ``lambda = (b - 2 c cos beta) sin(pi/n) / a`` (below (2.15))."""
+        return (self.b - 2.0 * self.c * np.cos(self.beta)) * self.sin_pn / self.a
+
+    @cached_property
+    def one_minus_lam(self):
+        """``1 - lambda`` evaluated without cancellation of ``lambda`` against 1.
+
+        ``1 - lambda = (a - (b - 2 c cos beta) sin(pi/n)) / a``; the
+        numerator is formed from the inputs so its error is relative to ``a``,
+        not to 1.
+        """
+        return (self.a - (self.b - 2.0 * self.c * np.cos(self.beta)) * self.sin_pn) / self.a
+
+    @cached_property
+    def c_fs(self):
+        """Flat-foldable mountain crease ``sqrt(r^2 + R^2 + 2 r R cos(2 pi/n))`` (case 1)."""
+        return np.sqrt(self.ring_offset_sq + 4.0 * self.rR * np.cos(np.pi / self.n) ** 2)
+
+    @cached_property
+    def length_scale_sq(self):
+        """``c^2 + r^2 + R^2``: scale of the squared lengths that cancel in ``h^2``."""
+        return self.c ** 2 + self.r ** 2 + self.R ** 2
+
+    @cached_property
+    def cell_vertices(self):
+        """Flat cell ``B1, B2, A2, A1``, shape ``shape + (4, 2)`` (see :func:`flat_cell`)."""
+        return flat_cell(self.a, self.b, self.c, self.beta)
+
+    @cached_property
+    def cell_angles(self):
+        """Interior angles of the flat cell at ``B1, B2, A2, A1``, shape ``shape + (4,)``.
+
+        ``angles[..., 0] == beta`` and ``angles[..., 1]`` is ``alpha`` of (3.10).
+        Computed with ``atan2`` of cross and dot products (accurate near 0 and pi).
+        """
+        return _cell_angles(self.cell_vertices)
+
+    @cached_property
+    def alpha(self):
+        """Interior angle of the flat cell at ``B2``, (3.10)."""
+        return self.cell_angles[..., 1]
+
+    @cached_property
+    def is_trapezoid(self):
+        """Isosceles trapezoid cells: ``a = b - 2 c cos beta`` (remark 2.1), to tolerance."""
+        from .tolerances import LAMBDA_ATOL
+        return np.abs(self.lam - self.sin_pn) <= LAMBDA_ATOL
+
+    @cached_property
+    def is_flat_foldable(self):
+        """``c = c_fs`` (case 1): the folded-flat and locked states coincide, to tolerance."""
+        from .tolerances import GEOMETRY_RTOL
+        return np.abs(self.c ** 2 - self.c_fs ** 2) <= GEOMETRY_RTOL * self.length_scale_sq
+
+    def __getitem__(self, index):
+        """Sub-array of units (no re-validation needed)."""
+        new = object.__new__(Units)
+        for name in ("n", "a", "b", "c", "beta"):
+            object.__setattr__(new, name, np.asarray(getattr(self, name)[index]))
+        return new
+
+    def ravel(self):
+        new = object.__new__(Units)
+        for name in ("n", "a", "b", "c", "beta"):
+            object.__setattr__(new, name, getattr(self, name).ravel())
+        return new
+
+    def scalar(self, name, index=()):
+        return getattr(self, name)[index].item()
+
+
+def _first_bad(mask):
+    """Return (" (unit i)" or "", flat index) of the first True of ``mask``."""
+    flat = np.flatnonzero(np.ravel(mask))
+    i = int(flat[0])
+    where = "" if np.ndim(mask) == 0 else f" (unit {np.unravel_index(i, np.shape(mask)) if np.ndim(mask) > 1 else i})"
+    return where, i

@@ -1,0 +1,69 @@
+"""Shared helpers of the test-suite: an independent stable-state finder.
+
+``brute_force_minima`` knows nothing of the closed forms of ``cko.states``: it
+samples ``Ubar`` densely on the domain ``h >= 0, 0 <= phi <= phi_s``, takes
+every local minimum of the samples, and polishes it by bounded quasi-Newton
+minimisation (scipy L-BFGS-B) of the energy.  It uses only ``energy_bar`` and
+``energy_gradient``, which ``test_energy.py`` checks against the paper's
+formulas and finite differences.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+
+from cko.energy import energy_bar, energy_gradient
+from cko.unit import Units
+
+
+def brute_force_minima(n, a, b, c, beta, grid=241):
+    """Local minima of ``Ubar`` on the domain, found by dense sampling + L-BFGS-B.
+
+    Returns a list of ``(h, phi, energy, kind)`` sorted by ``phi``; kinds are
+    assigned from the position and energy alone.
+    """
+    u = Units(n, a, b, c, beta)
+    phi_s = float(u.phi_s)
+    hmax = 1.05 * max(c, float(u.d))
+    H, P = np.meshgrid(np.linspace(0.0, hmax, grid), np.linspace(0.0, phi_s, grid), indexing="ij")
+    E = energy_bar(u, H, P)
+    pad = np.pad(E, 1, constant_values=np.inf)
+    is_min = np.ones_like(E, dtype=bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                is_min &= E <= pad[1 + di:1 + di + grid, 1 + dj:1 + dj + grid]
+    # Scale the energy so that L-BFGS-B's absolute stopping tests sit far below it.
+    scale = 1.0 / max(float(E.max()), 1e-300)
+
+    def fun(x):
+        h, p = x[0] * c, x[1]
+        gh, gp = energy_gradient(u, h, p)
+        return float(energy_bar(u, h, p)) * scale, np.array([float(gh) * c, float(gp)]) * scale
+
+    found = []
+    for i, j in zip(*np.nonzero(is_min)):
+        # Start off the plane h = 0: there dU/dh vanishes by symmetry, and a
+        # quasi-Newton method started on it would never leave it (it would
+        # stop on a folded-flat saddle).
+        x0 = np.array([max(H[i, j], 1e-3 * hmax) / c, P[i, j]])
+        res = minimize(fun, x0, jac=True, method="L-BFGS-B",
+                       bounds=[(0.0, hmax / c), (0.0, phi_s)],
+                       options=dict(ftol=1e-300, gtol=1e-15, maxiter=10_000, maxfun=20_000))
+        h, p = res.x[0] * c, res.x[1]
+        if any(abs(h - f[0]) <= 1e-6 * c and abs(p - f[1]) <= 1e-6 for f in found):
+            continue
+        found.append((h, p, float(energy_bar(u, h, p))))
+    out = []
+    for h, p, e in sorted(found, key=lambda t: t[1]):
+        if e <= 1e-14:
+            kind = "zero-energy"
+        elif p <= 1e-9 or p >= phi_s - 1e-9:
+            kind = "contact"
+        elif h <= 1e-6 * c:
+            kind = "folded-flat"
+        else:
+            kind = "prestressed"
+        out.append((h, p, e, kind))
+    return out
