@@ -9,12 +9,14 @@ them), angles in radians, energies dimensionless ``Ubar = U / (EA c)``.
 """
 
 from .errors import CkoError, InvalidParameterError, InvalidUnitError
-from .unit import Units, flat_cell, ring_radius, valley_length
+from .unit import Units, flat_cell, is_valid_unit, ring_radius, valley_length
 from .energy import (bar_balance, crease_lengths, crease_lengths_sq, energy, energy_bar,
                      energy_gradient, energy_hessian)
 from .states import (KINDS, StateSet, balance_height, folded_flat_stationary_points,
                      folded_flat_twist, saddle_point, stable_states, zero_energy_states)
 from .classify import CASES, PHASES, case_code, classification_label, phase_code, self_locking
 from .analysis import State, Transition, UnitAnalysis, analyze_unit, transitions
+from .landscape import EnergySurface, Path, energy_surface, tension_paths, torsion_paths
+from .phase import BarrierMap, PhaseDiagram, barrier_map, phase_diagram
 
 __version__ = "0.1.0"

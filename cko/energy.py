@@ -132,13 +132,25 @@ def bar_balance(units: Units, h, phi):
     return tc + td
 
 
+def _cone_point(units: Units, ct):
+    """The mountain crease has zero length: ``R = r`` (parallelogram cells), ``h = 0``, ``phi = 0``.
+
+    There ``U`` has a cone point; derivatives are given as their limits along
+    the folded-flat edge ``h = 0``, ``phi -> 0+`` (the only way into it from
+    the domain that stays on the edge), where ``sin(phi)/c~ -> 1/sqrt(r R)``.
+    """
+    return ct == 0.0
+
+
 def energy_gradient(units: Units, h, phi):
     """Gradient ``(dUbar/dh, dUbar/dphi)`` of the dimensionless energy, (2.7)-(2.8).
 
     ``dUbar/dh = (n h / c) (1/c - 1/c~ + 1/d - 1/d~)`` (per length unit) and
     ``dUbar/dphi = (n r R / c) [ (1/c - 1/c~) sin(phi) + (1/d - 1/d~) sin(phi + 2 pi/n) ]``
     (per radian).  The axial force is ``EA c dUbar/dh`` and the torque
-    ``EA c dUbar/dphi``.
+    ``EA c dUbar/dphi``.  At ``h = 0``, ``dUbar/dh = 0`` exactly (``U`` is
+    even in ``h``); at the cone point of :func:`_cone_point` the limit along
+    ``h = 0`` is returned, so no NaN arises.
 
     Returns
     -------
@@ -147,10 +159,13 @@ def energy_gradient(units: Units, h, phi):
     h = np.asarray(h, float)
     psi_c, psi_d = _angles(units, phi)
     ct, dt = crease_lengths(units, h, phi)
-    tc, td = _tension_terms(units, ct, dt)
+    cone = _cone_point(units, ct)
     k = units.n / units.c
-    gh = np.where(h == 0.0, 0.0, k * h * (tc + td))
-    gphi = k * units.rR * (tc * np.sin(psi_c) + td * np.sin(psi_d))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tc, td = _tension_terms(units, ct, dt)
+        gh = np.where(h == 0.0, 0.0, k * h * (tc + td))
+        c_term = np.where(cone, -1.0 / np.sqrt(units.rR), tc * np.sin(psi_c))
+        gphi = k * units.rR * (c_term + td * np.sin(psi_d))
     return gh, gphi
 
 
@@ -164,6 +179,10 @@ def energy_hessian(units: Units, h, phi):
     - ``U_hphi = (n h r R / c) [ sin(phi)/c~^3 + sin(phi + 2pi/n)/d~^3 ]``
     - ``U_phiphi = (n/c) sum over creases [ (r R sin psi)^2 / L^3 + r R cos(psi) (1/L0 - 1/L) ]``
 
+    At the cone point of :func:`_cone_point` the limits along ``h = 0`` are
+    returned: ``U_hh = -inf`` (the energy has a downward kink in ``h``),
+    ``U_hphi = 0`` and a finite ``U_phiphi``.
+
     Returns
     -------
     hh, hp, pp : ndarray
@@ -175,11 +194,13 @@ def energy_hessian(units: Units, h, phi):
     tc, td = _tension_terms(units, ct, dt)
     k = units.n / units.c
     rR = units.rR
+    cone = _cone_point(units, ct)
     with np.errstate(divide="ignore", invalid="ignore"):
         ic3, id3 = 1.0 / ct ** 3, 1.0 / dt ** 3
         sc, sd = np.sin(psi_c), np.sin(psi_d)
-        hh = k * (tc + td + h * h * (ic3 + id3))
-        hp = k * h * rR * (sc * ic3 + sd * id3)
-        hp = np.where(h == 0.0, 0.0, hp)
-        pp = k * (rR * rR * (sc * sc * ic3 + sd * sd * id3) + rR * (np.cos(psi_c) * tc + np.cos(psi_d) * td))
+        hh = np.where(cone, -np.inf, k * (tc + td + h * h * (ic3 + id3)))
+        hp = np.where(h == 0.0, 0.0, k * h * rR * (sc * ic3 + sd * id3))
+        # at the cone point the two singular parts of the c-term cancel: limit r R cos(phi) / c
+        pp_c = np.where(cone, rR * np.cos(psi_c) / units.c, rR * rR * sc * sc * ic3 + rR * np.cos(psi_c) * tc)
+        pp = k * (pp_c + rR * rR * sd * sd * id3 + rR * np.cos(psi_d) * td)
     return hh, hp, pp

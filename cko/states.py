@@ -135,8 +135,13 @@ def _edge_torque_and_slope(phi, n, c, d, rR, off_sq):
     s1, c1 = 2.0 * x * y, 1.0 - 2.0 * x * x
     s2, c2 = 2.0 * xs * ys, 1.0 - 2.0 * xs * xs
     tc, td = 1.0 / c - 1.0 / u, 1.0 / d - 1.0 / v
-    G = tc * s1 + td * s2
-    dG = rR * (s1 * s1 / u ** 3 + s2 * s2 / v ** 3) + tc * c1 + td * c2
+    # c-term and its slope; at the cone point u = 0 (R = r, phi = 0) their
+    # limits along phi -> 0+ are -1/sqrt(rR) and 1/c (sin(phi)/u = cos(phi/2)/R there).
+    cone = u == 0.0
+    Gc = np.where(cone, -1.0 / np.sqrt(rR), tc * s1)
+    dGc = np.where(cone, 1.0 / c, rR * s1 * s1 / u ** 3 + tc * c1)
+    G = Gc + td * s2
+    dG = dGc + rR * s2 * s2 / v ** 3 + td * c2
     return G, dG
 
 

@@ -48,9 +48,16 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
         # quasi-Newton method started on it would never leave it (it would
         # stop on a folded-flat saddle).
         x0 = np.array([max(H[i, j], 1e-3 * hmax) / c, P[i, j]])
-        res = minimize(fun, x0, jac=True, method="L-BFGS-B",
-                       bounds=[(0.0, hmax / c), (0.0, phi_s)],
-                       options=dict(ftol=1e-300, gtol=1e-15, maxiter=10_000, maxfun=20_000))
+        # Restart until the point stops moving: a line-search failure of one
+        # run otherwise leaves a non-stationary point in a flat valley.
+        for _ in range(8):
+            res = minimize(fun, x0, jac=True, method="L-BFGS-B",
+                           bounds=[(0.0, hmax / c), (0.0, phi_s)],
+                           options=dict(ftol=1e-300, gtol=1e-15, maxiter=10_000, maxfun=20_000))
+            moved = np.max(np.abs(res.x - x0))
+            x0 = res.x
+            if moved <= 1e-13:
+                break
         h, p = res.x[0] * c, res.x[1]
         if any(abs(h - f[0]) <= 1e-6 * c and abs(p - f[1]) <= 1e-6 for f in found):
             continue
