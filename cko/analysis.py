@@ -9,11 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
-
 from .classify import CASES, case_code, classification_label, self_locking
-from .energy import energy_bar, energy_gradient, energy_hessian
-from .states import KINDS, StateSet, folded_flat_stationary_points, stable_states
+from .states import KINDS, StateSet, stable_states
 from .unit import Units
 
 __all__ = ["State", "Transition", "UnitAnalysis", "analyze_unit", "transitions"]
@@ -65,11 +62,11 @@ class UnitAnalysis:
     saddle : State or None
         ``(h0, phi0)`` when it is a saddle point.
     barrier : float or None
-        For a bistable unit: lowest saddle energy on a path joining the two
+        For a bistable unit: the energy of the lowest pass between the two
         states minus the lower state's energy (``U/(EA c)``); it equals
         ``Ubar(h0, phi0)`` for two zero-energy states (figure 7).
     transitions : list of Transition
-        Every pair of stable states joined directly over a saddle.
+        Neighbouring stable states and the pass between them.
     """
 
     n: int
@@ -100,67 +97,21 @@ class UnitAnalysis:
         }
 
 
-def _index_one_points(units: Units, states: StateSet):
-    """Saddles whose unstable direction can join two different stable states.
+def transitions(states: StateSet):
+    """Neighbouring stable states (by twist) and the lowest pass between them.
 
-    ``(h0, phi0)`` when it is a saddle, and roots of (2.10) on ``h = 0`` that
-    are maxima along ``phi`` but minima along ``h``.  Folded-flat points that
-    are unstable along ``h`` only join a state with its mirror image at
-    ``-h``, the same physical state, and are left out.
+    The pass is exact (see :func:`cko.states._passes`).  Returns a list of
+    :class:`Transition` for one unit.
     """
-    pts = []
-    if not np.isnan(states.saddle_h):
-        pts.append((float(states.saddle_h), float(states.saddle_phi)))
-    for p in np.ravel(folded_flat_stationary_points(units)):
-        if np.isnan(p):
-            continue
-        hh, _, pp = energy_hessian(units, 0.0, p)
-        if hh > 0 and pp < 0:
-            pts.append((0.0, float(p)))
-    return pts
-
-
-def _descend(units: Units, x0, hmax):
-    """Bounded quasi-Newton descent of ``Ubar`` from ``x0 = (h, phi)``."""
-    c = float(units.c)
-
-    def fun(x):
-        h, p = x[0] * c, x[1]
-        gh, gp = energy_gradient(units, h, p)
-        return float(energy_bar(units, h, p)), np.array([float(gh) * c, float(gp)])
-
-    res = minimize(fun, [x0[0] / c, x0[1]], jac=True, method="L-BFGS-B",
-                   bounds=[(0.0, hmax / c), (0.0, float(units.phi_s))],
-                   options=dict(ftol=1e-300, gtol=1e-14, maxiter=20_000))
-    return res.x[0] * c, res.x[1]
-
-
-def transitions(units: Units, states: StateSet):
-    """Pairs of stable states joined by the unstable manifold of a saddle.
-
-    From each saddle of :func:`_index_one_points` the energy is descended on
-    both sides of its unstable eigenvector; the two ends are matched to the
-    stable states.  Returns a list of :class:`Transition`.
-    """
-    c = float(units.c)
-    hmax = 1.1 * max(c, float(units.d))
-    stable = [(float(h), float(p)) for h, p, k in zip(states.h, states.phi, states.kind) if k >= 0]
     out = []
-    for hs, ps in _index_one_points(units, states):
-        hh, hp, pp = (float(x) for x in energy_hessian(units, hs, ps))
-        # Hessian in scaled coordinates (h/c, phi); eigenvector of the negative eigenvalue.
-        w, V = np.linalg.eigh(np.array([[hh * c * c, hp * c], [hp * c, pp]]))
-        v = V[:, 0]
-        ends = []
-        for sign in (1.0, -1.0):
-            step = 1e-3 * sign * v
-            x0 = (max(hs + step[0] * c, 1e-6 * c), min(max(ps + step[1], 0.0), float(units.phi_s)))
-            h, p = _descend(units, x0, hmax)
-            dist = [abs(h - hk) / c + abs(p - pk) for hk, pk in stable]
-            ends.append(int(np.argmin(dist)) if dist and min(dist) < 1e-4 else None)
-        if None not in ends and ends[0] != ends[1]:
-            i, j = sorted(ends)
-            out.append(Transition(i, j, State(hs, ps, float(energy_bar(units, hs, ps)))))
+    for k in range(int(states.count) - 1):
+        e = float(states.pass_energy[k])
+        if np.isnan(e):
+            continue
+        p = float(states.pass_phi[k])
+        # the pass is the saddle (h0, phi0) or a folded-flat point (h = 0)
+        h = float(states.saddle_h) if p == float(states.saddle_phi) else 0.0
+        out.append(Transition(k, k + 1, State(h, p, e)))
     return out
 
 
@@ -199,12 +150,8 @@ def analyze_unit(n, a, b, c, beta) -> UnitAnalysis:
               for h, p, e, k in zip(s.h, s.phi, s.energy, s.kind) if k >= 0]
     case = int(case_code(units))
     saddle = None if np.isnan(s.saddle_h) else State(float(s.saddle_h), float(s.saddle_phi), float(s.saddle_energy))
-    trans = transitions(units, s) if len(stable) >= 2 else []
-    barrier = None
-    if len(stable) == 2:
-        joins = [t.saddle.energy for t in trans if (t.first, t.second) == (0, 1)]
-        if joins:
-            barrier = min(joins) - min(x.energy for x in stable)
+    trans = transitions(s)
+    barrier = None if np.isnan(s.barrier) else float(s.barrier)
     return UnitAnalysis(
         n=int(units.n), a=float(units.a), b=float(units.b), c=float(units.c), beta=float(units.beta),
         d=float(units.d), lam=float(units.lam),

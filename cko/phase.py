@@ -33,8 +33,9 @@ class PhaseDiagram:
     phase : (nbeta, nc) int8 ndarray
         Index into :data:`cko.classify.PHASES` (0: invalid cell).
     barrier : (nbeta, nc) ndarray
-        ``Ubar(h0, phi0) = U/(EA c)`` where the unit is bistable with two
-        zero-energy states (the barrier of figure 7), NaN elsewhere.
+        Energy barrier ``U/(EA c)`` of bistable units (the exact mountain pass
+        minus the lower state's energy; ``Ubar(h0, phi0)`` for two zero-energy
+        states, figure 7), NaN elsewhere.
     """
 
     n: int
@@ -83,8 +84,7 @@ def phase_diagram(n, a, b, c, beta, *, chunk=250_000) -> PhaseDiagram:
         s = stable_states(units)
         code = phase_code(s)
         phase.flat[part] = code
-        two_zero = code == 2
-        barrier.flat[part] = np.where(two_zero, s.saddle_energy, np.nan)
+        barrier.flat[part] = s.barrier
     return PhaseDiagram(int(n), float(a), float(b), c, beta, phase, barrier)
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import tolerances as tol
-from .energy import crease_lengths, energy_bar, energy_gradient, energy_hessian, _tension_terms
+from .energy import crease_lengths, crease_lengths_sq, energy_bar, energy_gradient, energy_hessian
 from .roots import balance_root_sq, bracketed_root
 from .unit import Units
 
@@ -178,7 +178,7 @@ def folded_flat_twist(units: Units, stationary=False):
         return _kinematic_twist(units, units.c, 0.0)
     pe = folded_flat_stationary_points(units)
     hh, hp, pp = energy_hessian(_expand(units), 0.0, np.nan_to_num(pe))
-    return np.min(np.where(pp >= 0.0, pe, np.inf), axis=-1)
+    return np.min(np.where(~np.isnan(pe) & (pp >= 0.0), pe, np.inf), axis=-1)
 
 
 def folded_flat_stationary_points(units: Units):
@@ -267,6 +267,9 @@ class StateSet:
     h0 : ndarray
         Height of the stationary point ``(h0, phi0)`` whatever its type (NaN
         if (2.9) has no root on ``phi0``).
+    pass_energy, pass_phi : (..., K - 1) ndarray
+        Energy ``Ubar`` and twist of the lowest pass between neighbouring
+        states ``k`` and ``k + 1`` (exact mountain pass, see ``_passes``).
     """
 
     h: np.ndarray
@@ -277,11 +280,26 @@ class StateSet:
     saddle_phi: np.ndarray
     saddle_energy: np.ndarray
     h0: np.ndarray
+    pass_energy: np.ndarray
+    pass_phi: np.ndarray
 
     @property
     def count(self):
         """Number of stable states per unit."""
         return np.sum(self.kind >= 0, axis=-1)
+
+    @property
+    def barrier(self):
+        """Energy barrier of bistable units: pass energy minus the lower state's ``Ubar``.
+
+        NaN for units that are not bistable.  For two zero-energy states it
+        is ``Ubar(h0, phi0)`` (figure 7).
+        """
+        two = self.count == 2
+        with np.errstate(invalid="ignore"):
+            b = self.pass_energy[..., 0] - np.nanmin(np.where(self.kind >= 0, self.energy, np.inf), axis=-1) \
+                if self.pass_energy.shape[-1] else np.full(two.shape, np.nan)
+        return np.where(two, b, np.nan)
 
     def count_kind(self, kind):
         return np.sum(self.kind == KINDS.index(kind) if isinstance(kind, str) else self.kind == kind, axis=-1)
@@ -323,6 +341,25 @@ def _hessian_type(units: Units, h, phi):
     return np.where(is_min, 1, np.where(is_saddle, -1, 0))
 
 
+def _saddle_point_type(units: Units, h0):
+    """Type of the stationary point ``(h0, phi0)``: +1 minimum, -1 saddle, 0 degenerate.
+
+    At ``phi0`` the sines of both creases equal ``cos(pi/n)`` and the axial
+    balance (2.9) gives ``1/d - 1/d~ = -(1/c - 1/c~)``; the Schur complement
+    of the Hessian then collapses to
+    ``U_phiphi - U_hphi^2 / U_hh = (2 n r R / c) sin(pi/n) (1/c - 1/c~)``,
+    while ``U_hh = (n/c) h0^2 (1/c~^3 + 1/d~^3) > 0``.  So the point is a
+    minimum when the mountain crease is stretched (``c~ > c``, e.g.
+    ``lambda > 1``) and a saddle when it is compressed: an exact sign test,
+    free of the cancellation in ``U_hh U_phiphi - U_hphi^2``.  At
+    ``lambda = 1`` (to ``LAMBDA_ATOL``) it is the merged zero-energy state.
+    """
+    ct_sq, _ = crease_lengths_sq(units, h0, units.phi0)
+    stretch = ct_sq - units.c ** 2
+    merged = np.abs(units.one_minus_lam) <= tol.LAMBDA_ATOL
+    return np.where(merged, 0, np.sign(stretch)).astype(int)
+
+
 def stable_states(units: Units) -> StateSet:
     """Every stable state of every unit, with its kind (see :data:`KINDS`).
 
@@ -362,17 +399,25 @@ def stable_states(units: Units) -> StateSet:
     h0, phi0 = saddle_point(units)
     has0 = ~np.isnan(h0)
     h0f = np.where(has0, h0, 1.0)
-    type0 = _hessian_type(units, h0f, phi0)
+    type0 = _saddle_point_type(units, h0f)
     e0 = energy_bar(units, h0f, phi0)
     add(h0f, phi0, PRESTRESSED, has0 & (type0 == 1))
     is_saddle = has0 & (type0 == -1)
 
+    # maxima of the reduced energy (see _passes): the saddle and folded-flat
+    # points that are maxima along phi and minima along h
+    pass_phi = [np.where(is_saddle, phi0, np.nan)]
+    pass_e = [np.where(is_saddle, e0, np.nan)]
     pe = folded_flat_stationary_points(units)
     for k in range(pe.shape[-1]):
         p = pe[..., k]
         okp = ~np.isnan(p)
         pf = np.where(okp, p, 0.0)
         add(0.0, pf, FOLDED, okp & (_hessian_type(units, 0.0, pf) == 1))
+        hh, _, pp = energy_hessian(units, 0.0, pf)
+        top = okp & (hh > 0.0) & (pp < 0.0)
+        pass_phi.append(np.where(top, pf, np.nan))
+        pass_e.append(np.where(top, energy_bar(units, 0.0, pf), np.nan))
 
     for wall, sign in ((np.zeros(shape), 1.0), (units.phi_s, -1.0)):
         hw, _ = balance_height(units, wall)
@@ -405,11 +450,45 @@ def stable_states(units: Units) -> StateSet:
     take = lambda A: np.take_along_axis(A, order, axis=-1)
     Hm, Pm, E, Km = take(Hm), take(Pm), take(E), take(Km)
     width = max(1, int(np.max(np.sum(Km >= 0, axis=-1), initial=0)))
+    Hm, Pm, E, Km = Hm[..., :width], Pm[..., :width], E[..., :width], Km[..., :width]
+    pass_energy, pass_phi = _passes(Pm, np.stack(pass_phi, axis=-1), np.stack(pass_e, axis=-1))
     return StateSet(
-        h=Hm[..., :width], phi=Pm[..., :width], energy=E[..., :width], kind=Km[..., :width],
+        h=Hm, phi=Pm, energy=E, kind=Km,
         saddle_h=np.where(is_saddle, h0, np.nan), saddle_phi=np.where(is_saddle, phi0, np.nan),
         saddle_energy=np.where(is_saddle, e0, np.nan), h0=h0,
+        pass_energy=pass_energy, pass_phi=pass_phi,
     )
+
+
+def _passes(state_phi, top_phi, top_energy):
+    """Lowest pass between each pair of neighbouring stable states.
+
+    Along a line ``phi = const`` the energy has a single minimum in ``h``
+    (the balance (2.9) is monotone in ``h``), so the *reduced energy*
+    ``E(phi) = min_h U(h, phi)`` is well defined, and every path from a state
+    at ``phi_i`` to one at ``phi_j`` crosses every twist in between, where
+    ``U >= E``.  Following the valley ``h = argmin U`` attains the bound, so
+    the mountain pass between neighbouring states is exactly the highest
+    maximum of ``E`` between them.  By the envelope theorem those maxima are
+    stationary points of ``U`` that are minima along ``h``: the saddle
+    ``(h0, phi0)`` and folded-flat points that are maxima along ``phi``.
+
+    Returns
+    -------
+    energy, phi : (..., K - 1) ndarray
+        ``Ubar`` and twist of the pass between states ``k`` and ``k + 1``
+        (NaN where either state is missing).
+    """
+    lo = state_phi[..., :-1, None]
+    hi = state_phi[..., 1:, None]
+    tp = top_phi[..., None, :]
+    inside = (tp > lo) & (tp < hi)
+    e = np.where(inside, top_energy[..., None, :], -np.inf)
+    k = np.argmax(e, axis=-1)
+    energy = np.take_along_axis(e, k[..., None], axis=-1)[..., 0]
+    phi = np.take_along_axis(np.broadcast_to(tp, e.shape), k[..., None], axis=-1)[..., 0]
+    missing = ~np.isfinite(energy)
+    return np.where(missing, np.nan, energy), np.where(missing, np.nan, phi)
 
 
 def _expand(units: Units):

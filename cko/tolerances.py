@@ -47,12 +47,14 @@ LAMBDA_ATOL = 1e-11
 GRADIENT_RTOL = 1e-9
 
 #: Relative tolerance for "this curvature is positive" when classifying a
-#: stationary point by its Hessian.  Scale: the sum of absolute values of the
-#: terms of the Hessian entry.  Degenerate points (curvature zero within this)
-#: are boundary points of the phase diagram, which the paper assigns to the
-#: monostable side (figure 4: boundaries BF and EF are monostable), so they
-#: are not reported as minima.
-CURVATURE_RTOL = 1e-9
+#: stationary point on the folded-flat plane by its Hessian.  Scale: the sum
+#: of absolute values of the terms of the Hessian entry, each computed to
+#: ~1e-15 relative; 1e-12 leaves three orders.  Degenerate points (curvature
+#: zero within this) are boundary points of the phase diagram, which the paper
+#: assigns to the monostable side (figure 4: boundaries BF and EF), so they are
+#: not reported as minima.  (The point ``(h0, phi0)`` needs no tolerance: its
+#: type is an exact sign test, see ``states._saddle_point_type``.)
+CURVATURE_RTOL = 1e-12
 
 #: Absolute tolerance on the dimensionless energy ``Ubar = U/(EA c)`` below
 #: which a state is *zero-energy*.  Closed-form zero-energy states evaluate to

@@ -74,3 +74,40 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
             kind = "prestressed"
         out.append((h, p, e, kind))
     return out
+
+
+def grid_mountain_pass(n, a, b, c, beta, state_a, state_b, grid=801):
+    """Lowest energy level at which two states are joined inside the domain.
+
+    Independent of ``cko.states``: the domain is sampled on a ``grid x grid``
+    lattice, nodes are added in order of increasing energy and merged with
+    their already-added 4-neighbours (union-find); the pass is the energy of
+    the node whose addition first joins the nodes nearest to the two states.
+    """
+    u = Units(n, a, b, c, beta)
+    hmax = 1.05 * max(c, float(u.d))
+    hs = np.linspace(0.0, hmax, grid)
+    ps = np.linspace(0.0, float(u.phi_s), grid)
+    E = energy_bar(u, *np.meshgrid(hs, ps, indexing="ij")).ravel()
+    parent = np.arange(E.size)
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def node(state):
+        return int(np.argmin(np.abs(hs - state[0]))) * grid + int(np.argmin(np.abs(ps - state[1])))
+
+    na, nb = node(state_a), node(state_b)
+    added = np.zeros(E.size, dtype=bool)
+    for i in np.argsort(E, kind="stable"):
+        added[i] = True
+        r, col = divmod(int(i), grid)
+        for rr, cc in ((r - 1, col), (r + 1, col), (r, col - 1), (r, col + 1)):
+            if 0 <= rr < grid and 0 <= cc < grid and added[rr * grid + cc]:
+                parent[find(rr * grid + cc)] = find(int(i))
+        if added[na] and added[nb] and find(na) == find(nb):
+            return float(E[i])
+    return float("nan")
