@@ -47,28 +47,28 @@ def _correct(fun, y, t, yp, fscale, iters=8):
     return (y, iters) if abs(f) <= CONTINUATION_TOL * fscale * 1e3 else (None, iters)
 
 
-def _clip_to_box(fun, y_in, y_out, lo, hi, fscale):
-    """Point where the chord ``y_in -> y_out`` leaves the box, corrected onto the curve
-    along that box edge (1-D Newton on the edge)."""
-    s_exit, axis, value = 1.0, None, None
-    d = y_out - y_in
-    for i in range(2):
-        for bound in (lo[i], hi[i]):
-            if d[i] != 0:
-                s = (bound - y_in[i]) / d[i]
-                if 0.0 <= s < s_exit:
-                    s_exit, axis, value = s, i, bound
-    y = y_in + s_exit * d
-    if axis is None:
-        return y
-    free = 1 - axis
-    for _ in range(20):
-        f, g = fun(y)
-        if g[free] == 0 or abs(f) <= CONTINUATION_TOL * fscale:
+def _exit_point(fun, y, t, step, lo, hi, fscale):
+    """Point of the curve on the edge of the box, between ``y`` (inside) and the
+    corrected point at arclength ``step`` (outside): bisection on the predictor
+    step, each trial corrected onto the curve."""
+    def outside(s):
+        z, _ = _correct(fun, y, t, y + s * t, fscale)
+        if z is None:
+            return None, True
+        return z, bool(np.any(z < lo) or np.any(z > hi))
+
+    a, b = 0.0, step
+    z_in = y
+    for _ in range(60):
+        m = 0.5 * (a + b)
+        z, out = outside(m)
+        if out:
+            b = m
+        else:
+            a, z_in = m, z
+        if b - a <= 1e-15 * step:
             break
-        y[free] -= f / g[free]
-    y[axis] = value
-    return np.clip(y, lo, hi)
+    return np.clip(z_in, lo, hi)
 
 
 def trace_curve(fun, start, lo, hi, *, step=0.02, min_step=1e-6, max_step=0.1,
@@ -80,7 +80,7 @@ def trace_curve(fun, start, lo, hi, *, step=0.02, min_step=1e-6, max_step=0.1,
     fun : callable
         ``fun(y) -> (F, gradF)`` with ``y`` of shape (2,) in scaled coordinates.
     start : (2,) array_like
-        A point on (or near) the curve.
+        A point on or near the curve (it is first moved onto it by Newton).
     lo, hi : (2,) array_like
         The box of the domain.
     step, min_step, max_step : float
@@ -96,8 +96,13 @@ def trace_curve(fun, start, lo, hi, *, step=0.02, min_step=1e-6, max_step=0.1,
         Points along the branch, ordered from one end to the other.
     """
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    t0 = None
     y0 = np.asarray(start, float)
+    for _ in range(30):                     # put the start on the curve (minimum-norm Newton)
+        f, g = fun(y0)
+        gg = g @ g
+        if abs(f) <= CONTINUATION_TOL * fscale or gg == 0.0:
+            break
+        y0 = np.clip(y0 - f * g / gg, lo, hi)
     f, g = fun(y0)
     t0 = _tangent(g)
     if t0 is None:
@@ -116,7 +121,7 @@ def trace_curve(fun, start, lo, hi, *, step=0.02, min_step=1e-6, max_step=0.1,
                     break
                 continue
             if np.any(ynew < lo) or np.any(ynew > hi):
-                pts.append(_clip_to_box(fun, y, ynew, lo, hi, fscale))
+                pts.append(_exit_point(fun, y, t, h, lo, hi, fscale))
                 break
             pts.append(ynew)
             if len(pts) > 10 and np.hypot(*(ynew - y0)) < 0.5 * h and direction == directions[0]:

@@ -25,7 +25,7 @@ import numpy as np
 
 from .continuation import trace_curve
 from .energy import crease_lengths, energy_bar, energy_gradient, energy_hessian
-from .states import balance_height, folded_flat_stationary_points, stable_states
+from .states import KINDS, balance_height, folded_flat_stationary_points, stable_states
 from .unit import Units
 
 __all__ = ["EnergySurface", "Path", "energy_surface", "tension_paths", "torsion_paths"]
@@ -100,11 +100,21 @@ def _torsion_residual(units: Units):
     return fun
 
 
-def _seeds_tension(units: Units):
+def _stationary_seeds(units: Units):
+    """Interior stationary points: zero-energy and prestressed states and ``(h0, phi0)``.
+
+    (Contact states are constrained minima, on neither path.)
+    """
     s = stable_states(units)
-    seeds = [(float(h), float(p)) for h, p, k in zip(s.h, s.phi, s.kind) if k >= 0 and h > 0]
+    seeds = [(float(h), float(p)) for h, p, k in zip(s.h, s.phi, s.kind)
+             if k in (KINDS.index("zero-energy"), KINDS.index("prestressed")) and h > 0]
     if not np.isnan(s.h0):
         seeds.append((float(s.h0), float(units.phi0)))
+    return seeds
+
+
+def _seeds_tension(units: Units):
+    seeds = _stationary_seeds(units)
     seeds += [(0.0, float(p)) for p in np.ravel(folded_flat_stationary_points(units)) if not np.isnan(p)]
     # where dU/dphi = 0 meets the walls: d~ = d on phi = 0, c~ = c on phi = phi_s
     d0 = float(crease_lengths(units, 0.0, 0.0)[1])
@@ -117,10 +127,7 @@ def _seeds_tension(units: Units):
 
 
 def _seeds_torsion(units: Units):
-    s = stable_states(units)
-    seeds = [(float(h), float(p)) for h, p, k in zip(s.h, s.phi, s.kind) if k >= 0 and h > 0]
-    if not np.isnan(s.h0):
-        seeds.append((float(s.h0), float(units.phi0)))
+    seeds = _stationary_seeds(units)
     for wall in (0.0, float(units.phi_s)):
         hw, ok = balance_height(units, wall)
         if ok:
