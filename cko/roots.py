@@ -2,13 +2,15 @@
 
 Every root of the unit model is found inside a bracket that is proven to hold
 it (the bracket and its proof are given where the function is called), and
-polished by Chandrupatla's method (``scipy.optimize.elementwise.find_root``),
-which never leaves its bracket: no blind Newton, no initial guess.
+polished by Chandrupatla's method (``scipy.optimize.elementwise.find_root``)
+for arrays, or Brent's method for a few scalars; both never leave their
+bracket: no blind Newton, no initial guess.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import brentq
 from scipy.optimize.elementwise import find_root
 
 from .tolerances import ROOT_XRTOL
@@ -35,12 +37,22 @@ def bracketed_root(f, lo, hi, args=()):
     out = np.where(flo == 0.0, lo, np.where(fhi == 0.0, hi, np.nan))
     todo = np.isnan(out) & (lo < hi)
     out = np.where(~todo & np.isnan(out), 0.5 * (lo + hi), out)
-    if np.any(todo):
+    if np.count_nonzero(todo) > _SCALAR_LIMIT:
         sub = tuple(a[todo] for a in args)
         res = find_root(f, (lo[todo], hi[todo]), args=sub,
                         tolerances=dict(xrtol=ROOT_XRTOL, xatol=0.0, fatol=0.0, frtol=0.0))
         out[todo] = res.x
+    else:
+        # a handful of roots (one unit): Brent's method, without the set-up
+        # cost of the vectorised solver (~1 ms a call)
+        for i in zip(*np.nonzero(todo)):
+            out[i] = brentq(lambda x: float(f(np.float64(x), *(a[i] for a in args))),
+                            lo[i], hi[i], xtol=1e-300, rtol=ROOT_XRTOL)
     return out
+
+
+#: Up to this many roots are solved one by one with Brent's method.
+_SCALAR_LIMIT = 8
 
 
 def _balance_residual(s, A, B, K):

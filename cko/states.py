@@ -360,6 +360,19 @@ def _saddle_point_type(units: Units, h0):
     return np.where(merged, 0, np.sign(stretch)).astype(int)
 
 
+#: Units analysed per vectorised batch: keeps the working set of the scan
+#: (units x EDGE_SCAN_POINTS doubles, a few dozen arrays) in cache-friendly
+#: sizes; 1e6 units at once are ~2x slower per unit than 1e5.
+BATCH = 65_536
+
+
+def _pad(a, width, fill):
+    extra = width - a.shape[-1]
+    if extra <= 0:
+        return a
+    return np.concatenate([a, np.full(a.shape[:-1] + (extra,), fill, dtype=a.dtype)], axis=-1)
+
+
 def stable_states(units: Units) -> StateSet:
     """Every stable state of every unit, with its kind (see :data:`KINDS`).
 
@@ -382,6 +395,22 @@ def stable_states(units: Units) -> StateSet:
     >>> [round(float(x), 4) for x in s.h[s.kind >= 0]]
     [4.8924, 4.3185]
     """
+    if units.size > BATCH:
+        flat = units.ravel()
+        parts = [_stable_states(flat[i:i + BATCH]) for i in range(0, flat.size, BATCH)]
+        width = max(p.h.shape[-1] for p in parts)
+        fields = {}
+        for name, fill in (("h", np.nan), ("phi", np.nan), ("energy", np.nan), ("kind", NONE),
+                           ("pass_energy", np.nan), ("pass_phi", np.nan)):
+            w = width if name in ("h", "phi", "energy", "kind") else width - 1
+            fields[name] = np.concatenate([_pad(getattr(p, name), w, fill) for p in parts]).reshape(units.shape + (w,))
+        for name in ("saddle_h", "saddle_phi", "saddle_energy", "h0"):
+            fields[name] = np.concatenate([getattr(p, name) for p in parts]).reshape(units.shape)
+        return StateSet(**fields)
+    return _stable_states(units)
+
+
+def _stable_states(units: Units) -> StateSet:
     shape = units.shape
     # --- candidate minima: (h, phi, kind, valid) columns
     cand_h, cand_phi, cand_kind, cand_ok = [], [], [], []

@@ -73,9 +73,10 @@ STATE_MERGE_RTOL = 1e-8
 #: than this is clipped onto the edge.  Angles are computed to ~1e-15.
 ANGLE_ATOL = 1e-12
 
-#: Relative tolerance of the bracketed scalar root solves (Chandrupatla):
-#: near machine precision, since every root polishes a closed-form state.
-ROOT_XRTOL = 4e-16
+#: Relative tolerance of the bracketed scalar root solves (Chandrupatla for
+#: arrays, Brent for a few scalars): four ulps, the smallest Brent accepts,
+#: since every root polishes a closed-form state.
+ROOT_XRTOL = 4 * 2.220446049250313e-16
 
 #: Number of sample points used to bracket the folded-flat stationary points
 #: (roots of (2.10) at ``h = 0``) inside the interval where they can lie.

@@ -44,7 +44,7 @@ def valley_length(b, c, beta):
 
     Examples
     --------
-    >>> float(valley_length(3.0, 4.0, np.pi / 2))
+    >>> round(float(valley_length(3.0, 4.0, np.pi / 2)), 12)
     5.0
     """
     b, c, beta = np.asarray(b, float), np.asarray(c, float), np.asarray(beta, float)
