@@ -27,6 +27,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
 from cko import Units, analyze_unit, energy_bar, is_valid_unit, phase_diagram, stable_states  # noqa: E402
+from common import grid_local_minima  # noqa: E402  (the test-suite's grid baseline)
 
 
 def median_time(fn, repeat):
@@ -61,13 +62,7 @@ def grid_states(args, k):
     u = Units(*args)
     hmax = 1.05 * max(args[3], float(u.d))
     H, P = np.meshgrid(np.linspace(0, hmax, k), np.linspace(0, float(u.phi_s), k), indexing="ij")
-    E = energy_bar(u, H, P)
-    pad = np.pad(E, 1, constant_values=np.inf)
-    m = np.ones_like(E, dtype=bool)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di or dj:
-                m &= E <= pad[1 + di:1 + di + k, 1 + dj:1 + dj + k]
+    m = grid_local_minima(energy_bar(u, H, P))
     return np.c_[H[m], P[m]]
 
 

@@ -46,8 +46,9 @@ def bracketed_root(f, lo, hi, args=()):
         # a handful of roots (one unit): Brent's method, without the set-up
         # cost of the vectorised solver (~1 ms a call)
         for i in zip(*np.nonzero(todo)):
+            xtol = ROOT_XRTOL * max(abs(lo[i]), abs(hi[i]))     # roots near 0: relative to the bracket
             out[i] = brentq(lambda x: float(f(np.float64(x), *(a[i] for a in args))),
-                            lo[i], hi[i], xtol=1e-300, rtol=ROOT_XRTOL)
+                            lo[i], hi[i], xtol=xtol, rtol=ROOT_XRTOL, maxiter=500)
     return out
 
 

@@ -177,7 +177,7 @@ def folded_flat_twist(units: Units, stationary=False):
     if not stationary:
         return _kinematic_twist(units, units.c, 0.0)
     pe = folded_flat_stationary_points(units)
-    hh, hp, pp = energy_hessian(_expand(units), 0.0, np.nan_to_num(pe))
+    hh, hp, pp = energy_hessian(units.expand(), 0.0, np.nan_to_num(pe))
     return np.min(np.where(~np.isnan(pe) & (pp >= 0.0), pe, np.inf), axis=-1)
 
 
@@ -471,7 +471,7 @@ def _stable_states(units: Units) -> StateSet:
             OK[..., j] &= ~(same & OK[..., i] & worse)
     Hm = np.where(OK, H, np.nan)
     Pm = np.where(OK, P, np.nan)
-    E = np.where(OK, energy_bar(_expand(units), np.where(OK, H, 0.0), np.where(OK, P, 0.0)), np.nan)
+    E = np.where(OK, energy_bar(units.expand(), np.where(OK, H, 0.0), np.where(OK, P, 0.0)), np.nan)
     E = np.where(OK & (K == ZERO), np.abs(E), E)
     Km = np.where(OK, K, NONE)
     # --- sort by phi, then by h descending; compact to the max count
@@ -520,9 +520,3 @@ def _passes(state_phi, top_phi, top_energy):
     return np.where(missing, np.nan, energy), np.where(missing, np.nan, phi)
 
 
-def _expand(units: Units):
-    """View of ``units`` with a trailing axis of length 1 (for broadcasting over states)."""
-    new = object.__new__(Units)
-    for name in ("n", "a", "b", "c", "beta"):
-        object.__setattr__(new, name, getattr(units, name)[..., None])
-    return new

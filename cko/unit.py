@@ -313,21 +313,24 @@ class Units:
         from .tolerances import GEOMETRY_RTOL
         return np.abs(self.c ** 2 - self.c_fs ** 2) <= GEOMETRY_RTOL * self.length_scale_sq
 
-    def __getitem__(self, index):
-        """Sub-array of units (no re-validation needed)."""
+    def _derived(self, fn):
+        """Units whose parameter arrays are ``fn(array)``: already valid, not re-validated."""
         new = object.__new__(Units)
         for name in ("n", "a", "b", "c", "beta"):
-            object.__setattr__(new, name, np.asarray(getattr(self, name)[index]))
+            object.__setattr__(new, name, np.asarray(fn(getattr(self, name))))
         return new
+
+    def __getitem__(self, index):
+        """Sub-array of units."""
+        return self._derived(lambda x: x[index])
 
     def ravel(self):
-        new = object.__new__(Units)
-        for name in ("n", "a", "b", "c", "beta"):
-            object.__setattr__(new, name, getattr(self, name).ravel())
-        return new
+        """The units as a 1-D array."""
+        return self._derived(np.ravel)
 
-    def scalar(self, name, index=()):
-        return getattr(self, name)[index].item()
+    def expand(self):
+        """View with a trailing axis of length 1, to broadcast against ``(..., K)`` states."""
+        return self._derived(lambda x: x[..., None])
 
 
 def _first_bad(mask):

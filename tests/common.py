@@ -2,8 +2,9 @@
 
 ``brute_force_minima`` knows nothing of the closed forms of ``cko.states``: it
 samples ``Ubar`` densely on the domain ``h >= 0, 0 <= phi <= phi_s``, takes
-every local minimum of the samples, and polishes it by bounded quasi-Newton
-minimisation (scipy L-BFGS-B) of the energy.  It uses only ``energy_bar`` and
+every local minimum of the samples (and of their minimum over ``h`` per
+twist), and polishes it by bounded quasi-Newton minimisation (scipy
+L-BFGS-B) of the energy.  It uses only ``energy_bar`` and
 ``energy_gradient``, which ``test_energy.py`` checks against the paper's
 formulas and finite differences.
 """
@@ -17,6 +18,27 @@ from cko.energy import energy_bar, energy_gradient
 from cko.unit import Units
 
 
+def grid_local_minima(E):
+    """Mask of samples not above any of their (up to 8) neighbours, ``E`` of shape (k, m)."""
+    k, m = E.shape
+    pad = np.pad(E, 1, constant_values=np.inf)
+    is_min = np.ones_like(E, dtype=bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                is_min &= E <= pad[1 + di:1 + di + k, 1 + dj:1 + dj + m]
+    return is_min
+
+
+def assert_matches_brute_force(result, args, grid=241):
+    """The stable states of an :class:`cko.UnitAnalysis` are those of :func:`brute_force_minima`:
+    same kinds in order, positions to 1e-6 (relative to ``c`` for ``h``, radians for ``phi``)."""
+    ref = brute_force_minima(*args, grid=grid)
+    assert [s.kind for s in result.stable_states] == [k for *_, k in ref], (result.stable_states, ref)
+    for s, (h, p, e, k) in zip(result.stable_states, ref):
+        assert abs(s.h - h) <= 1e-6 * args[3] and abs(s.phi - p) <= 1e-6, (result.stable_states, ref)
+
+
 def brute_force_minima(n, a, b, c, beta, grid=241):
     """Local minima of ``Ubar`` on the domain, found by dense sampling + L-BFGS-B.
 
@@ -28,12 +50,7 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
     hmax = 1.05 * max(c, float(u.d))
     H, P = np.meshgrid(np.linspace(0.0, hmax, grid), np.linspace(0.0, phi_s, grid), indexing="ij")
     E = energy_bar(u, H, P)
-    pad = np.pad(E, 1, constant_values=np.inf)
-    is_min = np.ones_like(E, dtype=bool)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di or dj:
-                is_min &= E <= pad[1 + di:1 + di + grid, 1 + dj:1 + dj + grid]
+    is_min = grid_local_minima(E)
     # Scale the energy so that L-BFGS-B's absolute stopping tests sit far below it.
     scale = 1.0 / max(float(E.max()), 1e-300)
 
@@ -42,20 +59,34 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
         gh, gp = energy_gradient(u, h, p)
         return float(energy_bar(u, h, p)) * scale, np.array([float(gh) * c, float(gp)]) * scale
 
+    # Narrow valleys (c much longer than the ring radii) can slip between the
+    # grid nodes; the minima of the column-wise minimum over h seed them too.
+    col = np.argmin(E, axis=0)
+    prof = E[col, np.arange(grid)]
+    padp = np.pad(prof, 1, constant_values=np.inf)
+    jj = np.nonzero((prof <= padp[:-2]) & (prof <= padp[2:]))[0]
+    seeds = set(zip(*np.nonzero(is_min))) | set(zip(col[jj], jj))
     found = []
-    for i, j in zip(*np.nonzero(is_min)):
+    for i, j in sorted(seeds):
         # Start off the plane h = 0: there dU/dh vanishes by symmetry, and a
         # quasi-Newton method started on it would never leave it (it would
         # stop on a folded-flat saddle).
         x0 = np.array([max(H[i, j], 1e-3 * hmax) / c, P[i, j]])
         # Restart until the point stops moving: a line-search failure of one
-        # run otherwise leaves a non-stationary point in a flat valley.
-        for _ in range(8):
+        # run otherwise leaves a non-stationary point in a flat valley.  A run
+        # that ends on h = 0 is probed off the plane (dU/dh = 0 there, so a
+        # folded-flat saddle looks converged to a first-order method).
+        for _ in range(12):
             res = minimize(fun, x0, jac=True, method="L-BFGS-B",
                            bounds=[(0.0, hmax / c), (0.0, phi_s)],
                            options=dict(ftol=1e-300, gtol=1e-15, maxiter=10_000, maxfun=20_000))
             moved = np.max(np.abs(res.x - x0))
             x0 = res.x
+            if x0[0] == 0.0:
+                probe = np.array([1e-4 * hmax / c, x0[1]])
+                if fun(probe)[0] < fun(x0)[0]:
+                    x0 = probe
+                    continue
             if moved <= 1e-13:
                 break
         h, p = res.x[0] * c, res.x[1]

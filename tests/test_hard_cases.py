@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cko import Units, analyze_unit, energy_bar, stable_states, zero_energy_states
-from common import brute_force_minima
+from common import assert_matches_brute_force
 
 
 def _finite(r):
@@ -83,10 +83,7 @@ def test_beta_near_0_and_near_pi(args):
     # Expected: no NaN, no warning, the same minima as dense sampling.
     r = analyze_unit(*args)
     assert _finite(r)
-    ref = brute_force_minima(*args)
-    assert [s.kind for s in r.stable_states] == [k for *_, k in ref]
-    for s, (h, p, e, k) in zip(r.stable_states, ref):
-        assert abs(s.h - h) <= 1e-6 * args[3] and abs(s.phi - p) <= 1e-6
+    assert_matches_brute_force(r, args)
 
 
 @pytest.mark.parametrize("args, classification", [
@@ -99,10 +96,7 @@ def test_extreme_n(args, classification):
     # Expected: no NaN, no warning, the same minima as dense sampling.
     r = analyze_unit(*args)
     assert _finite(r)
-    ref = brute_force_minima(*args, grid=401)
-    assert [s.kind for s in r.stable_states] == [k for *_, k in ref]
-    for s, (h, p, e, k) in zip(r.stable_states, ref):
-        assert abs(s.h - h) <= 1e-6 * args[3] and abs(s.phi - p) <= 1e-6
+    assert_matches_brute_force(r, args, grid=401)
 
 
 def test_n_200_bistable_unit_has_its_closed_form_states():
@@ -123,10 +117,7 @@ def test_states_near_h_0_where_dc_dh_is_0_over_0(args):
     # Expected: no NaN, no warning; the same minima as dense sampling.
     r = analyze_unit(*args)
     assert _finite(r)
-    ref = brute_force_minima(*args)
-    assert [s.kind for s in r.stable_states] == [k for *_, k in ref]
-    for s, (h, p, e, k) in zip(r.stable_states, ref):
-        assert abs(s.h - h) <= 1e-6 * args[3] and abs(s.phi - p) <= 1e-6
+    assert_matches_brute_force(r, args)
 
 
 def test_folded_flat_zero_energy_state_at_h_0():

@@ -4,7 +4,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from cko import (KINDS, Units, analyze_unit, energy_gradient, energy_hessian, folded_flat_stationary_points,
+from cko import (KINDS, Units, analyze_unit, energy_bar, energy_gradient, energy_hessian, folded_flat_stationary_points,
                  is_valid_unit, stable_states)
 from common import brute_force_minima
 
@@ -107,8 +107,7 @@ def test_every_reported_state_is_stationary_or_pushes_on_a_wall():
     ok = is_valid_unit(n, a, 2.0, c, beta)
     u = Units(n[ok], a[ok], 2.0, c[ok], beta[ok])
     s = stable_states(u)
-    from cko.states import _expand
-    gh, gp = energy_gradient(_expand(u), np.nan_to_num(s.h), np.nan_to_num(s.phi))
+    gh, gp = energy_gradient(u.expand(), np.nan_to_num(s.h), np.nan_to_num(s.phi))
     scale = (u.n * u.rR / u.c * (1 / u.c + 1 / u.d))[:, None]
     present = s.kind >= 0
     contact = s.kind == KINDS.index("contact")
@@ -152,6 +151,15 @@ def _well_separated(u, s, grid=241):
         for j in range(i):
             if abs(pts[i][0] - pts[j][0]) < dh and abs(pts[i][1] - pts[j][1]) < dp:
                 return False
+    # ... and barriers above the energy step between neighbouring grid nodes
+    # across a valley (below it the sampled minima are noise)
+    k = int(s.count)
+    if k >= 2:
+        h, p = s.h[:k], s.phi[:k]
+        step = np.max(energy_bar(u, h + dh / 3, p) - s.energy[:k])
+        rise = s.pass_energy[:k - 1] - np.maximum(s.energy[:k - 1], s.energy[1:k])
+        if np.any(~(rise > step)):
+            return False
     return True
 
 
