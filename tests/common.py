@@ -4,9 +4,9 @@
 samples ``Ubar`` densely on the domain ``h >= 0, 0 <= phi <= phi_s``, takes
 every local minimum of the samples (and of their minimum over ``h`` per
 twist), and polishes it by bounded quasi-Newton minimisation (scipy
-L-BFGS-B) of the energy.  It uses only ``energy_bar`` and
-``energy_gradient``, which ``test_energy.py`` checks against the paper's
-formulas and finite differences.
+L-BFGS-B, then projected Newton) of the energy.  It uses only ``energy_bar``,
+``energy_gradient`` and ``energy_hessian``, which ``test_energy.py`` checks
+against the paper's formulas and finite differences.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from cko.energy import energy_bar, energy_gradient
+from cko.energy import energy_bar, energy_gradient, energy_hessian
 from cko.unit import Units
 
 
@@ -39,6 +39,40 @@ def assert_matches_brute_force(result, args, grid=241):
         assert abs(s.h - h) <= 1e-6 * args[3] and abs(s.phi - p) <= 1e-6, (result.stable_states, ref)
 
 
+def _newton_polish(u, h, p, hmax, iters=60):
+    """Projected Newton steps with backtracking on the energy (coordinates on a
+    bound stay there): quadratic convergence where quasi-Newton crawls along
+    narrow valleys."""
+    c = float(u.c)
+    lo, hi = np.array([0.0, 0.0]), np.array([hmax, float(u.phi_s)])
+    x = np.array([h, p])
+    for _ in range(iters):
+        g = np.array([float(v) for v in energy_gradient(u, x[0], x[1])])
+        hh, hp, pp = (float(v) for v in energy_hessian(u, x[0], x[1]))
+        Hm = np.array([[hh, hp], [hp, pp]])
+        free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
+        if not free.any():
+            break
+        Hf = Hm[np.ix_(free, free)]
+        if not np.all(np.isfinite(Hf)) or np.any(np.linalg.eigvalsh(Hf) <= 0):
+            break
+        step = np.zeros(2)
+        step[free] = -np.linalg.solve(Hf, g[free])
+        e0, t = float(energy_bar(u, x[0], x[1])), 1.0
+        while t > 1e-12:
+            y = np.clip(x + t * step, lo, hi)
+            if float(energy_bar(u, y[0], y[1])) <= e0:
+                break
+            t *= 0.5
+        else:
+            break
+        moved = np.abs(y - x)
+        x = y
+        if moved[0] <= 1e-15 * c and moved[1] <= 1e-15:
+            break
+    return x[0], x[1]
+
+
 def brute_force_minima(n, a, b, c, beta, grid=241):
     """Local minima of ``Ubar`` on the domain, found by dense sampling + L-BFGS-B.
 
@@ -51,13 +85,12 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
     H, P = np.meshgrid(np.linspace(0.0, hmax, grid), np.linspace(0.0, phi_s, grid), indexing="ij")
     E = energy_bar(u, H, P)
     is_min = grid_local_minima(E)
-    # Scale the energy so that L-BFGS-B's absolute stopping tests sit far below it.
-    scale = 1.0 / max(float(E.max()), 1e-300)
+    scale = [1.0]
 
     def fun(x):
         h, p = x[0] * c, x[1]
         gh, gp = energy_gradient(u, h, p)
-        return float(energy_bar(u, h, p)) * scale, np.array([float(gh) * c, float(gp)]) * scale
+        return float(energy_bar(u, h, p)) * scale[0], np.array([float(gh) * c, float(gp)]) * scale[0]
 
     # Narrow valleys (c much longer than the ring radii) can slip between the
     # grid nodes; the minima of the column-wise minimum over h seed them too.
@@ -72,6 +105,9 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
         # quasi-Newton method started on it would never leave it (it would
         # stop on a folded-flat saddle).
         x0 = np.array([max(H[i, j], 1e-3 * hmax) / c, P[i, j]])
+        # scale the energy by its value at the seed, so that L-BFGS-B's
+        # absolute stopping tests sit far below the energies that matter here
+        scale[0] = 1.0 / max(float(energy_bar(u, x0[0] * c, x0[1])), 1e-300)
         # Restart until the point stops moving: a line-search failure of one
         # run otherwise leaves a non-stationary point in a flat valley.  A run
         # that ends on h = 0 is probed off the plane (dU/dh = 0 there, so a
@@ -89,7 +125,7 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
                     continue
             if moved <= 1e-13:
                 break
-        h, p = res.x[0] * c, res.x[1]
+        h, p = _newton_polish(u, res.x[0] * c, res.x[1], hmax)
         if any(abs(h - f[0]) <= 1e-6 * c and abs(p - f[1]) <= 1e-6 for f in found):
             continue
         found.append((h, p, float(energy_bar(u, h, p))))
