@@ -1,0 +1,29 @@
+"""The README's examples run and print what it says."""
+
+import re
+import subprocess
+from pathlib import Path
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def test_python_example_runs():
+    (block,) = re.findall(r"```python\n(.*?)```", README, flags=re.S)
+    scope = {}
+    exec(compile(block, "README.md", "exec"), scope)          # the project's own text, not user input
+    assert scope["r"].classification == "bistable: two zero-energy states"
+    assert scope["s"].h.shape[0] == 100_000
+
+
+def test_cli_example_output_is_what_the_readme_shows():
+    (block,) = re.findall(r"```text\n\$ (cko analyze[^\n]*)\n(.*?)```", README, flags=re.S)
+    cmd, shown = block
+    out = subprocess.run(cmd.split(), capture_output=True, text=True, timeout=120).stdout
+    assert out == shown
+
+
+def test_quick_start_commands_are_the_ci_commands():
+    commands = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
+    assert commands[:2] == ['pip install -e . && snakemake --cores 2', 'pip install -e ".[test]" && pytest']
+    ci = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
+    assert commands[1] in ci
