@@ -12,11 +12,57 @@ from .errors import CkoError, InvalidParameterError, InvalidUnitError
 from .unit import Units, flat_cell, is_valid_unit, ring_radius, valley_length
 from .energy import (bar_balance, crease_lengths, crease_lengths_sq, energy, energy_bar,
                      energy_gradient, energy_hessian)
-from .states import (KINDS, StateSet, balance_height, folded_flat_stationary_points,
-                     folded_flat_twist, saddle_point, stable_states, zero_energy_states)
+from .folded_flat import folded_flat_stationary_points, folded_flat_twist
+from .states import KINDS, StateSet, balance_height, saddle_point, stable_states, zero_energy_states
 from .classify import CASES, PHASES, case_code, classification_label, phase_code, self_locking
 from .analysis import State, Transition, UnitAnalysis, analyze_unit, transitions
 from .landscape import EnergySurface, Path, energy_surface, tension_paths, torsion_paths
 from .phase import BarrierMap, PhaseDiagram, barrier_map, phase_diagram
 
 __version__ = "0.1.0"
+
+__all__ = [
+    "CkoError",
+    "InvalidParameterError",
+    "InvalidUnitError",
+    "Units",
+    "flat_cell",
+    "is_valid_unit",
+    "ring_radius",
+    "valley_length",
+    "bar_balance",
+    "crease_lengths",
+    "crease_lengths_sq",
+    "energy",
+    "energy_bar",
+    "energy_gradient",
+    "energy_hessian",
+    "folded_flat_stationary_points",
+    "folded_flat_twist",
+    "KINDS",
+    "StateSet",
+    "balance_height",
+    "saddle_point",
+    "stable_states",
+    "zero_energy_states",
+    "CASES",
+    "PHASES",
+    "case_code",
+    "classification_label",
+    "phase_code",
+    "self_locking",
+    "State",
+    "Transition",
+    "UnitAnalysis",
+    "analyze_unit",
+    "transitions",
+    "EnergySurface",
+    "Path",
+    "energy_surface",
+    "tension_paths",
+    "torsion_paths",
+    "BarrierMap",
+    "PhaseDiagram",
+    "barrier_map",
+    "phase_diagram",
+]

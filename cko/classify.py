@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import tolerances as tol
-from .states import FOLDED, KINDS, ZERO, StateSet, folded_flat_twist, zero_energy_states
+from .folded_flat import folded_flat_twist
+from .states import FOLDED, KINDS, ZERO, StateSet, zero_energy_states
 from .unit import Units
 
 __all__ = [

@@ -25,7 +25,8 @@ import numpy as np
 
 from .continuation import trace_curve
 from .energy import crease_lengths, energy_bar, energy_gradient, energy_hessian
-from .states import KINDS, balance_height, folded_flat_stationary_points, stable_states
+from .folded_flat import folded_flat_stationary_points
+from .states import KINDS, balance_height, stable_states
 from .unit import Units
 
 __all__ = ["EnergySurface", "Path", "energy_surface", "tension_paths", "torsion_paths"]

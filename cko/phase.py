@@ -14,7 +14,7 @@ import numpy as np
 
 from .classify import PHASES, phase_code
 from .energy import energy_bar
-from .states import ZERO, saddle_point, stable_states
+from .states import saddle_point, stable_states
 from .unit import Units, is_valid_unit
 
 __all__ = ["PhaseDiagram", "phase_diagram", "BarrierMap", "barrier_map"]

@@ -47,7 +47,8 @@ def bracketed_root(f, lo, hi, args=()):
         # cost of the vectorised solver (~1 ms a call)
         for i in zip(*np.nonzero(todo)):
             xtol = ROOT_XRTOL * max(abs(lo[i]), abs(hi[i]))     # roots near 0: relative to the bracket
-            out[i] = brentq(lambda x: float(f(np.float64(x), *(a[i] for a in args))),
+            scalar_args = tuple(a[i] for a in args)
+            out[i] = brentq(lambda x, sa=scalar_args: float(f(np.float64(x), *sa)),
                             lo[i], hi[i], xtol=xtol, rtol=ROOT_XRTOL, maxiter=500)
     return out
 

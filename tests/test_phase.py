@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cko import Units, analyze_unit, barrier_map, phase_diagram, stable_states
+from cko import Units, analyze_unit, barrier_map, phase_diagram
 from cko.classify import PHASES
 
 
