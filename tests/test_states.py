@@ -127,8 +127,8 @@ def valid_units(draw):
     n = draw(st.integers(3, 60))
     scale = 10.0 ** draw(st.floats(-3.0, 3.0))
     c_over_b = 10.0 ** draw(st.floats(-1.3, 1.3))
-    beta = draw(st.floats(0.02, np.pi - 0.02))
-    alpha = draw(st.floats(0.02, np.pi - 0.02))
+    beta = draw(st.floats(1e-3, np.pi - 1e-3))
+    alpha = draw(st.floats(1e-3, np.pi - 1e-3))
     b = scale
     c = c_over_b * b
     A1 = c * np.array([np.cos(beta), np.sin(beta)])
