@@ -18,6 +18,10 @@ from .classify import CASES, PHASES, case_code, classification_label, phase_code
 from .analysis import State, Transition, UnitAnalysis, analyze_unit, transitions
 from .landscape import EnergySurface, Path, energy_surface, tension_paths, torsion_paths
 from .phase import BarrierMap, PhaseDiagram, barrier_map, phase_diagram
+from .errors import InfeasibleDesignError, SpecError
+from .surface import TargetSurface
+from .tessellation import Tessellation
+from .design import DesignResult, NotSupportedError, solve
 
 __version__ = "0.1.0"
 
@@ -65,4 +69,11 @@ __all__ = [
     "PhaseDiagram",
     "barrier_map",
     "phase_diagram",
+    "InfeasibleDesignError",
+    "SpecError",
+    "TargetSurface",
+    "Tessellation",
+    "DesignResult",
+    "NotSupportedError",
+    "solve",
 ]

@@ -1,6 +1,8 @@
 """Command-line interface: a thin layer over the Python API.
 
-Exit codes: 0 success; 2 invalid input (one line on stderr, no traceback).
+Exit codes: 0 success; 2 invalid input (one line on stderr, no traceback);
+for ``cko design`` also 3 (a check failed), 4 (infeasible spec), 5 (a spec
+this version cannot solve yet).
 """
 
 from __future__ import annotations
@@ -14,8 +16,14 @@ from .errors import CkoError
 __all__ = ["main", "EXIT_OK", "EXIT_INVALID"]
 
 EXIT_OK = 0
-#: Invalid input: a bad option, a malformed number, an invalid unit.
+#: Invalid input: a bad option, a malformed number, an invalid unit or spec.
 EXIT_INVALID = 2
+#: ``cko design``: a design was made, but a check failed (design.json says which).
+EXIT_CHECK_FAILED = 3
+#: ``cko design``: no design satisfies the spec (stderr names layer and condition).
+EXIT_INFEASIBLE = 4
+#: ``cko design``: a valid spec of a kind this version cannot solve yet.
+EXIT_UNSUPPORTED = 5
 
 
 class _Parser(argparse.ArgumentParser):
@@ -75,6 +83,36 @@ def _cmd_figures(args, out):
         print(path, file=out)
 
 
+def _cmd_design(args, out):
+    import os
+    import tempfile
+
+    from .design import NotSupportedError, solve
+    from .errors import InfeasibleDesignError
+
+    try:
+        result = solve(args.spec, method=args.method)
+    except InfeasibleDesignError as exc:
+        sys.stderr.write(f"cko design: infeasible: {exc}\n")
+        return EXIT_INFEASIBLE
+    except NotSupportedError as exc:
+        sys.stderr.write(f"cko design: not supported: {exc}\n")
+        return EXIT_UNSUPPORTED
+    os.makedirs(args.out, exist_ok=True)
+    target = os.path.join(args.out, "design.json")
+    fd, tmp = tempfile.mkstemp(dir=args.out, prefix=".design.", suffix=".json")
+    with os.fdopen(fd, "w") as f:               # no half-written design.json under its final name
+        json.dump(result.to_dict(), f, indent=1)
+    os.replace(tmp, target)
+    failed = [c.name for c in result.checks if not c.passed]
+    print(f"{target}: {result.tessellation.m} layers x {result.tessellation.n} cells, "
+          f"{len(result.checks) - len(failed)}/{len(result.checks)} checks passed", file=out)
+    if failed:
+        sys.stderr.write("cko design: check failed: " + "; ".join(failed) + "\n")
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
+
+
 def build_parser():
     p = _Parser(prog="cko", description="Conical Kresling origami: analysis and design.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -88,6 +126,11 @@ def build_parser():
     f = sub.add_parser("figures", help="PNGs in the spirit of figures 4-7 of the paper")
     f.add_argument("--out", required=True, help="output directory")
     f.set_defaults(run=_cmd_figures)
+    d = sub.add_parser("design", help="solve a design spec (YAML) into DIR/design.json")
+    d.add_argument("spec", help="design spec, YAML")
+    d.add_argument("--out", required=True, help="output directory")
+    d.add_argument("--method", choices=("auto", "baseline"), default="auto")
+    d.set_defaults(run=_cmd_design)
     return p
 
 
@@ -96,11 +139,11 @@ def main(argv=None, out=None):
     out = sys.stdout if out is None else out
     args = build_parser().parse_args(argv)
     try:
-        args.run(args, out)
+        code = args.run(args, out)
     except CkoError as exc:
         sys.stderr.write(f"cko {args.command}: error: {exc}\n")
         return EXIT_INVALID
-    return EXIT_OK
+    return EXIT_OK if code is None else code
 
 
 if __name__ == "__main__":  # pragma: no cover

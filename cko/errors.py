@@ -8,7 +8,7 @@ subclass also inherits the matching builtin, so callers may catch either
 
 from __future__ import annotations
 
-__all__ = ["CkoError", "InvalidUnitError", "InvalidParameterError"]
+__all__ = ["CkoError", "InvalidUnitError", "InvalidParameterError", "SpecError", "InfeasibleDesignError"]
 
 
 class CkoError(Exception):
@@ -29,3 +29,11 @@ class InvalidUnitError(InvalidParameterError):
     ``(0, pi)``, or the flat quadrilateral cell does not exist or is not
     convex.
     """
+
+
+class SpecError(CkoError, ValueError):
+    """A design spec is malformed; the message names the design and the field."""
+
+
+class InfeasibleDesignError(CkoError, ValueError):
+    """No design satisfies the spec; the message names the layer and the condition."""

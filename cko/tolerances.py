@@ -18,6 +18,7 @@ __all__ = [
     "ROOT_XRTOL",
     "EDGE_SCAN_POINTS",
     "CONTINUATION_TOL",
+    "DESIGN_RTOL",
 ]
 
 #: Relative tolerance for identities between squared lengths, e.g. the test
@@ -89,3 +90,8 @@ EDGE_SCAN_POINTS = 12
 #: Newton tolerance of the pseudo-arclength continuation of the quasi-static
 #: paths, relative to the natural scale of the residual.
 CONTINUATION_TOL = 1e-12
+
+#: Relative tolerance of the design checks (ring positions, state positions,
+#: angle sums): exact designs are closed forms or roots polished to ~1e-15,
+#: so 1e-9 separates "exact" from "approximate" with six orders to spare.
+DESIGN_RTOL = 1e-9

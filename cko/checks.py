@@ -1,0 +1,134 @@
+"""Checks of a designed tessellation, each a named result (section 3 and 4).
+
+A check is ``{"name", "passed", "value", "tolerance"}``: ``value`` is the
+measured worst case in the unit stated by the check's name, ``tolerance`` the
+bound it must not exceed (or, for margins, fall below).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import tolerances as tol
+from .states import KINDS, stable_states
+from .unit import is_valid_unit
+
+__all__ = ["Check", "layer_compatibility", "convex_cells", "no_locking", "bistable_as_designed",
+           "developability", "ring_fit", "facet_fit", "design_checks"]
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    passed: bool
+    value: float
+    tolerance: float
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def layer_compatibility(t):
+    """Top edge of layer ``i`` equals bottom edge of ``i + 1`` and the rings coincide in 3D.
+
+    Value: largest distance between the top ring of a layer, rebuilt from that
+    layer's own ``(a, c, beta, h1, phi1)``, and the bottom ring of the next
+    (relative to the largest radius).
+    """
+    V = t.vertices(1)
+    scale = float(np.max(t.radii))
+    u = t.units
+    # top ring of layer i from layer i alone: radius a/(2 sin(pi/n)), twist phi1 on its bottom ring
+    worst = 0.0
+    for i in range(t.m - 1):
+        r_top = float(u.r[i])
+        ang = 2 * np.pi * np.arange(t.n) / t.n + t.ring_twists(1)[i] + t.phi1[i]
+        top = np.stack([r_top * np.cos(ang), r_top * np.sin(ang), np.full(t.n, V[i, 0, 2] + t.h1[i])], axis=-1)
+        worst = max(worst, float(np.max(np.linalg.norm(top - V[i + 1], axis=-1))))
+    rel = worst / scale
+    return Check("layer compatibility (ring mismatch / max radius)", rel <= tol.DESIGN_RTOL, rel, tol.DESIGN_RTOL)
+
+
+def convex_cells(t):
+    """Every cell a valid convex quadrilateral: value = smallest margin ``pi - max interior angle`` (rad)."""
+    ok = is_valid_unit(t.n, t.a, t.b[:-1], t.c, t.beta)
+    margin = float(np.min(np.pi - np.max(t.units.cell_angles, axis=-1))) if np.all(ok) else -1.0
+    return Check("convex cells (min of pi - largest angle, rad)", bool(np.all(ok)) and margin > 0, margin, 0.0)
+
+
+def no_locking(t):
+    """``0 <= phi <= phi_s`` in every designed state: value = smallest margin to the edges (rad)."""
+    phi_s = np.pi - 2 * np.pi / t.n
+    phis = np.concatenate([t.phi1, t.phi2])
+    margin = float(np.min(np.minimum(phis, phi_s - phis)))
+    return Check("no locking (min margin of phi to 0 and phi_s, rad)", margin >= -tol.ANGLE_ATOL, margin, 0.0)
+
+
+def bistable_as_designed(t):
+    """The unit model finds exactly the designed states of every layer, both zero-energy.
+
+    Value: largest distance, in ``(h/c, phi)``, of a designed state to the
+    nearest zero-energy state found (inf if a layer has not two of them).
+    """
+    s = stable_states(t.units)
+    zero = s.kind == KINDS.index("zero-energy")
+    worst = 0.0
+    for i in range(t.m):
+        if int(np.sum(zero[i])) != 2 or int(s.count[i]) != 2:
+            worst = np.inf
+            break
+        for h, p in ((t.h1[i], t.phi1[i]), (t.h2[i], t.phi2[i])):
+            d = np.hypot((s.h[i][zero[i]] - h) / t.c[i], s.phi[i][zero[i]] - p)
+            worst = max(worst, float(np.min(d)))
+    return Check("every layer bistable as designed (state mismatch)", worst <= tol.DESIGN_RTOL, worst, tol.DESIGN_RTOL)
+
+
+def developability(t):
+    """Angle sum at every interior vertex of the flat pattern equals 2 pi, (3.8)-(3.9).
+
+    Value: largest ``|alpha_i + beta_i - alpha_{i-1} - beta_{i-1}|`` (rad).
+    """
+    s = t.units.alpha + t.beta
+    worst = float(np.max(np.abs(np.diff(s)))) if t.m > 1 else 0.0
+    return Check("developability (max angle-sum defect, rad)", worst <= tol.DESIGN_RTOL, worst, tol.DESIGN_RTOL)
+
+
+def ring_fit(t, surface):
+    """Rings on the target (3.7): largest ring distance to the generator / max radius."""
+    err = float(np.max(surface.distance(t.radii, t.ring_heights(1), refine=True))) / float(np.max(t.radii))
+    return err
+
+
+def facet_fit(t, surface, samples=6):
+    """Largest deviation of the deployed facets from the target surface (length units).
+
+    Each triangular facet (two per cell: split by the valley crease) is
+    sampled on a triangular lattice of ``samples`` points per edge; each
+    sample's distance to the surface of revolution is its meridian-plane
+    distance to the generator.
+    """
+    V = t.vertices(1)
+    lower, upper = V[:-1], V[1:]
+    # cell j of layer i: B_{j-1} B_j A_j A_{j-1}; valley A_j B_{j-1}
+    Bm1 = np.roll(lower, 1, axis=1)
+    tri1 = np.stack([Bm1, lower, upper], axis=-2)                # B_{j-1}, B_j, A_j
+    tri2 = np.stack([Bm1, upper, np.roll(upper, 1, axis=1)], axis=-2)   # B_{j-1}, A_j, A_{j-1}
+    tris = np.concatenate([tri1.reshape(-1, 3, 3), tri2.reshape(-1, 3, 3)])
+    k = samples - 1
+    w = np.array([(i / k, j / k, 1 - (i + j) / k) for i in range(samples) for j in range(samples - i)])
+    P = np.einsum("sk,tkx->tsx", w, tris).reshape(-1, 3)
+    rho = np.hypot(P[:, 0], P[:, 1])
+    return float(np.max(surface.distance(rho, P[:, 2])))
+
+
+def design_checks(t, surface=None, *, developable=False):
+    """All checks of a tessellation, in a fixed order."""
+    checks = [layer_compatibility(t), convex_cells(t), no_locking(t), bistable_as_designed(t)]
+    if developable:
+        checks.append(developability(t))
+    if surface is not None:
+        e = ring_fit(t, surface)
+        checks.append(Check("surface fit (max ring distance / max radius)", e <= tol.DESIGN_RTOL, e, tol.DESIGN_RTOL))
+    return checks

@@ -1,0 +1,112 @@
+"""Non-developable curvature programming, (3.2)-(3.7), in closed form.
+
+Reduction 1 of the math notes: with the rings on the target surface
+(``R_i = R(z_i)``) and prescribed heights ``h1_i``, ``h2_i``, (3.3) and (3.5)
+share one sine, so ``phi2 = phi_s - phi1``; subtracting (3.4) from (3.2):
+
+    cos(phi1 + pi/n) = (h1^2 - h2^2) / (4 R_i R_{i+1} cos(pi/n))
+
+then ``c`` from (3.2), ``lambda = sin(phi1 + pi/n)`` and, from (3.3),
+``cos(beta) = (R_i sin(pi/n) - lambda R_{i+1}) / c``.  No iteration; all
+layers at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InfeasibleDesignError
+from ..tessellation import Tessellation
+from ..unit import is_valid_unit
+
+__all__ = ["solve_nondevelopable", "layer_geometry"]
+
+
+def layer_geometry(n, R_bottom, R_top, h1, h2):
+    """Closed-form layer geometry from its rings and designed heights.
+
+    Parameters
+    ----------
+    n : int
+    R_bottom, R_top : (m,) arrays
+        Ring radii ``R_i``, ``R_{i+1}`` (length units).
+    h1, h2 : (m,) arrays
+        Deployed and folded heights, ``h1 > h2 >= 0``.
+
+    Returns
+    -------
+    dict of (m,) arrays
+        ``c``, ``beta``, ``phi1``, ``phi2`` and ``x = cos(phi1 + pi/n)``; NaN
+        where the layer is infeasible (see :func:`feasibility`).
+    """
+    sn, cn = np.sin(np.pi / n), np.cos(np.pi / n)
+    x = (h1 * h1 - h2 * h2) / (4.0 * R_bottom * R_top * cn)
+    with np.errstate(invalid="ignore"):
+        theta = np.arccos(np.clip(x, -1.0, 1.0))            # phi1 + pi/n
+        phi1 = theta - np.pi / n
+        lam = np.sin(theta)
+        c = np.sqrt(h1 * h1 + (R_bottom - R_top) ** 2 + 4.0 * R_bottom * R_top * np.sin(0.5 * phi1) ** 2)
+        cosb = (R_bottom * sn - lam * R_top) / c
+        beta = np.arccos(np.clip(cosb, -1.0, 1.0))
+    phi2 = np.pi - 2.0 * np.pi / n - phi1
+    return {"x": x, "c": c, "beta": beta, "phi1": phi1, "phi2": phi2, "cosb": cosb}
+
+
+def feasibility(n, R_bottom, R_top, h1, h2, geom):
+    """First violated condition of each layer, or None: a list of str/None."""
+    cn = np.cos(np.pi / n)
+    out = []
+    for i in range(len(h1)):
+        if not h1[i] > h2[i] >= 0:
+            out.append(f"heights must satisfy h1 > h2 >= 0 (h1 = {h1[i]:.6g}, h2 = {h2[i]:.6g})")
+        elif geom["x"][i] > cn:
+            lim = 4.0 * R_bottom[i] * R_top[i] * cn * cn
+            out.append(f"h1^2 - h2^2 = {h1[i] ** 2 - h2[i] ** 2:.6g} exceeds 4 R_i R_(i+1) cos^2(pi/n) = {lim:.6g}: "
+                       f"the deployed twist phi1 would be negative (outside 0 <= phi <= phi_s, (2.6))")
+        elif not abs(geom["cosb"][i]) < 1.0:
+            out.append(f"no cell angle: cos(beta) = {geom['cosb'][i]:.6g} from (3.3) is outside (-1, 1)")
+        elif not is_valid_unit(n, R_top[i] * 2 * np.sin(np.pi / n), R_bottom[i] * 2 * np.sin(np.pi / n),
+                               geom["c"][i], geom["beta"][i]):
+            out.append("the cell would not be a convex quadrilateral")
+        else:
+            out.append(None)
+    return out
+
+
+def solve_nondevelopable(surface, n, m, h1=None, h2=0.0):
+    """Non-developable tessellation approximating ``surface`` with ``m`` layers.
+
+    Parameters
+    ----------
+    surface : TargetSurface
+    n, m : int
+    h1 : None, float or (m,) array
+        Deployed heights; default uniform ``(z2 - z1) / m``.  A list must sum
+        to ``z2 - z1`` (3.6).
+    h2 : float or (m,) array
+        Folded heights (default 0: folded flat).
+
+    Returns
+    -------
+    Tessellation
+
+    Raises
+    ------
+    InfeasibleDesignError
+        Naming the first infeasible layer and its condition.
+    """
+    span = surface.z2 - surface.z1
+    h1 = np.full(m, span / m) if h1 is None else np.broadcast_to(np.asarray(h1, float), (m,)).copy()
+    h2 = np.broadcast_to(np.asarray(h2, float), (m,)).copy()
+    if not np.isclose(h1.sum(), span, rtol=1e-12, atol=0.0):
+        raise InfeasibleDesignError(f"the deployed heights sum to {h1.sum():.12g}, not z2 - z1 = {span:.12g} (3.6)")
+    z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
+    z[-1] = surface.z2
+    R = surface.radius(z)                                   # (3.7): rings on the surface
+    geom = layer_geometry(n, R[:-1], R[1:], h1, h2)
+    for i, why in enumerate(feasibility(n, R[:-1], R[1:], h1, h2, geom)):
+        if why:
+            raise InfeasibleDesignError(f"layer {i + 1}: {why}")
+    b = 2.0 * R * np.sin(np.pi / n)
+    return Tessellation(n=n, b=b, c=geom["c"], beta=geom["beta"], h1=h1, phi1=geom["phi1"],
+                        h2=h2, phi2=geom["phi2"], z0=surface.z1)

@@ -1,0 +1,116 @@
+"""``cko.solve``: from a design spec to a checked tessellation.
+
+Data flows one way: spec -> solver -> tessellation -> checks.  Solvers know
+nothing of files; :func:`solve` returns a :class:`DesignResult` whose
+:meth:`~DesignResult.to_dict` is the ``design.json`` of ``cko design``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..checks import Check, design_checks, facet_fit, ring_fit
+from ..errors import CkoError, SpecError
+from ..spec import load_spec
+from ..surface import TargetSurface
+from ..tessellation import Tessellation
+from .nondevelopable import solve_nondevelopable
+
+__all__ = ["DesignResult", "NotSupportedError", "solve"]
+
+
+class NotSupportedError(CkoError, NotImplementedError):
+    """The spec is valid but this version has no solver for it yet."""
+
+
+@dataclass
+class DesignResult:
+    """A solved design: the tessellation, its checks, fit and solver record."""
+
+    spec: dict
+    tessellation: Tessellation
+    checks: list
+    fit: dict
+    solver: dict = field(default_factory=dict)
+
+    @property
+    def passed(self):
+        """Whether every check passed."""
+        return all(c.passed for c in self.checks)
+
+    def to_dict(self):
+        """The ``design.json`` object (lengths in spec units, angles radians, barrier ``U/(EA c_1)``)."""
+        t = self.tessellation
+        return {
+            "name": self.spec["name"], "kind": self.spec["kind"], "n": int(t.n),
+            "developable": bool(self.spec.get("developable", False)),
+            "layers": t.layer_dicts(), "rings": t.ring_dicts(),
+            "checks": [c.to_dict() for c in self.checks],
+            "fit": dict(self.fit), "solver": dict(self.solver), "spec": self.spec,
+        }
+
+
+def _heights(spec, m, key, default):
+    v = spec.get("heights", {}).get(key, default)
+    if v is None:
+        return None
+    arr = np.atleast_1d(np.asarray(v, float))
+    if arr.size not in (1, m):
+        raise SpecError(f"design {spec['name']!r}: field 'heights.{key}': {arr.size} values for {m} layers")
+    return np.broadcast_to(arr, (m,)).copy()
+
+
+def solve(spec, method="auto") -> DesignResult:
+    """Solve a design spec (a dict or a path to a YAML file).
+
+    Parameters
+    ----------
+    spec : dict or path
+    method : {"auto", "baseline"}
+        ``auto``: the closed-form / root-finding solvers; ``baseline``: the
+        paper's formulation handed to a generic optimiser (for benchmarks).
+
+    Returns
+    -------
+    DesignResult
+
+    Raises
+    ------
+    SpecError
+        Invalid spec (names design and field).
+    InfeasibleDesignError
+        No design satisfies the spec (names layer and condition).
+    NotSupportedError
+        Valid spec of a kind this version cannot solve yet.
+    """
+    if method not in ("auto", "baseline"):
+        raise SpecError(f"method must be 'auto' or 'baseline', got {method!r}")
+    spec, base_dir = load_spec(spec)
+    name = spec["name"]
+    if spec["kind"] != "surface" or spec["developable"] or method != "auto":
+        what = ("energy programming" if spec["kind"] == "energy" else
+                "developable surfaces" if spec["developable"] else f"method {method!r}")
+        raise NotSupportedError(f"design {name!r}: {what} is not available in this version yet "
+                                "(non-developable surface designs are)")
+    surface = TargetSurface.from_spec(spec["surface"], name=name, base_dir=base_dir)
+    m, n = spec["layers"], spec["n"]
+    h1 = _heights(spec, m, "deployed", None)
+    h2 = _heights(spec, m, "folded", 0.0)
+    t0 = time.perf_counter()
+    try:
+        t = solve_nondevelopable(surface, n, m, h1=h1, h2=h2)
+    except CkoError as exc:
+        raise type(exc)(f"design {name!r}: {exc}") from None
+    seconds = time.perf_counter() - t0
+    checks = design_checks(t, surface, developable=False)
+    facet = facet_fit(t, surface)
+    tol = spec["surface"].get("tolerance")
+    if tol is not None:
+        checks.append(Check("surface fit (max facet deviation, length units)", facet <= tol, facet, float(tol)))
+    fit = {"max_ring_error": ring_fit(t, surface) * float(np.max(t.radii)), "max_facet_error": facet}
+    solver = {"method": "closed form (3.2)-(3.7)", "seconds": seconds, "residual": fit["max_ring_error"],
+              "branches": 1}
+    return DesignResult(spec, t, checks, fit, solver)

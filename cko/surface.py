@@ -1,0 +1,194 @@
+"""Target surfaces of revolution (3.1): the generator ``rho = R(z)``, ``z1 <= z <= z2``.
+
+Three sources, as in the design spec: an expression ``R(z)``; an implicit
+``f(rho, z) = 0`` (its root in ``rho`` found by a bracketing scan, refused if
+not unique); a profile table ``z, radius`` interpolated by a monotone-preserving
+C1 spline (PCHIP), so a monotone profile gives a monotone radius (remark 3.2).
+Lengths in the spec's unit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+from scipy.spatial import cKDTree
+
+from .errors import SpecError
+from .expr import compile_expression
+from .roots import bracketed_root
+
+__all__ = ["TargetSurface"]
+
+#: Samples of the generator used for geometric distances (chord error of the
+#: polyline is ~ curvature * (L / 20000)^2 / 8, below 1e-9 L for the paper's surfaces).
+GENERATOR_SAMPLES = 20_001
+#: Samples of ``rho`` per height used to bracket the roots of an implicit surface.
+IMPLICIT_SCAN = 400
+
+
+@dataclass(frozen=True, eq=False)
+class TargetSurface:
+    """A surface of revolution ``rho = R(z)`` on ``[z1, z2]``.
+
+    Use :meth:`from_spec`.  ``radius(z)`` is vectorised; ``distance(rho, z)``
+    is the Euclidean distance of points of the meridian half-plane to the
+    generator curve (length units).
+    """
+
+    z1: float
+    z2: float
+    _radius: object
+    description: str
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    # ------------------------------------------------------------ construction
+    @classmethod
+    def from_spec(cls, surface: dict, *, name="design", base_dir=None):
+        """Build from the ``surface:`` mapping of a spec (validated by the schema)."""
+        where = f"design {name!r}: surface"
+        z1, z2 = (float(v) for v in surface["z"])
+        if not (np.isfinite(z1) and np.isfinite(z2) and z1 < z2):
+            raise SpecError(f"{where}.z must be [z1, z2] with z1 < z2, got {surface['z']!r}")
+        given = [k for k in ("radius", "implicit", "profile") if k in surface]
+        if len(given) != 1:
+            raise SpecError(f"{where}: give exactly one of radius, implicit, profile (got {given or 'none'})")
+        kind = given[0]
+        if kind == "radius":
+            f = compile_expression(surface["radius"], ("z",), field=f"{where}.radius")
+            radius = lambda z: f(z=z)  # noqa: E731
+            desc = f"R(z) = {surface['radius']}"
+        elif kind == "implicit":
+            g = compile_expression(surface["implicit"], ("rho", "z"), field=f"{where}.implicit")
+            lo, hi = surface.get("rho_range", [0.0, 1e3 * max(1.0, abs(z1), abs(z2), z2 - z1)])
+            if not (0.0 <= lo < hi):
+                raise SpecError(f"{where}.rho_range must be [lo, hi] with 0 <= lo < hi, got {[lo, hi]!r}")
+            radius = _implicit_radius(g, float(lo), float(hi), f"{where}.implicit")
+            desc = f"{surface['implicit']} = 0"
+        else:
+            radius, desc = _profile_radius(surface["profile"], base_dir, z1, z2, f"{where}.profile")
+        self = cls(z1, z2, radius, desc)
+        self._check_samples(where)
+        return self
+
+    def _check_samples(self, where):
+        R = self.radius(self.samples()[1])
+        if not np.all(np.isfinite(R)) or np.any(R <= 0):
+            bad = self.samples()[1][~(np.isfinite(R) & (R > 0))][0]
+            raise SpecError(f"{where}: the radius must be finite and > 0 on [z1, z2]; at z = {bad:.6g} it is "
+                            f"{self.radius(np.array([bad]))[0]:.6g}")
+
+    # ---------------------------------------------------------------- geometry
+    def radius(self, z):
+        """``R(z)`` (length units), elementwise."""
+        return np.asarray(self._radius(np.asarray(z, dtype=float)), dtype=float)
+
+    def samples(self):
+        """``(R, z)`` of the generator at :data:`GENERATOR_SAMPLES` heights."""
+        if "samples" not in self._cache:
+            z = np.linspace(self.z1, self.z2, GENERATOR_SAMPLES)
+            self._cache["samples"] = (self._radius(z), z)
+        return self._cache["samples"]
+
+    def is_monotone(self):
+        """Whether ``R`` is monotone on ``[z1, z2]`` (required for developable designs, remark 3.2)."""
+        R, _ = self.samples()
+        dR = np.diff(R)
+        scale = np.max(np.abs(R))
+        return bool(np.all(dR >= -1e-12 * scale) or np.all(dR <= 1e-12 * scale))
+
+    def distance(self, rho, z, refine=False):
+        """Distance from points ``(rho, z)`` of the meridian plane to the generator.
+
+        Nearest vertex of the sampled generator by a k-d tree, then the two
+        adjacent segments (chord error below ~1e-9 of the size).  With
+        ``refine=True`` the foot point is then polished on the true curve by a
+        golden-section search over the two sample intervals around it
+        (accurate to ~1e-15; for a few points, e.g. rings).  Arrays of any
+        shape; length units.
+        """
+        if refine:
+            return self._refined_distance(np.asarray(rho, float), np.asarray(z, float))
+        R, Z = self.samples()
+        if "tree" not in self._cache:
+            self._cache["tree"] = cKDTree(np.c_[R, Z])
+        P = np.stack([np.ravel(rho), np.ravel(z)], axis=-1)
+        _, k = self._cache["tree"].query(P)
+        best = np.full(len(P), np.inf)
+        for j0 in (k - 1, k):
+            j0 = np.clip(j0, 0, len(R) - 2)
+            A = np.c_[R[j0], Z[j0]]
+            B = np.c_[R[j0 + 1], Z[j0 + 1]]
+            AB = B - A
+            t = np.clip(np.einsum("ij,ij->i", P - A, AB) / np.einsum("ij,ij->i", AB, AB), 0.0, 1.0)
+            best = np.minimum(best, np.hypot(*(A + t[:, None] * AB - P).T))
+        return best.reshape(np.shape(rho))
+
+
+    def _refined_distance(self, rho, z):
+        R, Z = self.samples()
+        P = np.stack([np.ravel(rho), np.ravel(z)], axis=-1)
+        if "tree" not in self._cache:
+            self._cache["tree"] = cKDTree(np.c_[R, Z])
+        _, k = self._cache["tree"].query(P)
+        lo = Z[np.clip(k - 1, 0, len(Z) - 1)]
+        hi = Z[np.clip(k + 1, 0, len(Z) - 1)]
+        d2 = lambda zz: (self.radius(zz) - P[:, 0]) ** 2 + (zz - P[:, 1]) ** 2  # noqa: E731
+        g = (np.sqrt(5.0) - 1.0) / 2.0
+        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        f1, f2 = d2(x1), d2(x2)
+        for _ in range(80):
+            left = f1 < f2
+            hi = np.where(left, x2, hi)
+            lo = np.where(left, lo, x1)
+            x1n = hi - g * (hi - lo)
+            x2n = lo + g * (hi - lo)
+            x1, x2 = x1n, x2n
+            f1, f2 = d2(x1), d2(x2)
+        zz = 0.5 * (lo + hi)
+        return np.sqrt(d2(zz)).reshape(np.shape(rho))
+
+
+def _implicit_radius(g, lo, hi, field):
+    """``R(z)``: the unique root of ``g(rho, z) = 0`` in ``[lo, hi]`` (refused if none or several)."""
+    grid = np.concatenate([np.linspace(lo, hi, IMPLICIT_SCAN // 2),
+                           lo + (hi - lo) * np.geomspace(1e-6, 1.0, IMPLICIT_SCAN // 2)])
+    grid = np.unique(grid)
+
+    def radius(z):
+        z = np.atleast_1d(z)
+        G = g(rho=grid[None, :], z=z[:, None])
+        s = np.sign(G)
+        change = s[:, :-1] * s[:, 1:] < 0
+        exact = s == 0
+        count = change.sum(axis=1) + exact.sum(axis=1)
+        if np.any(count != 1):
+            i = int(np.argmax(count != 1))
+            raise SpecError(f"{field}: {int(count[i])} roots in rho at z = {z[i]:.6g} within rho_range "
+                            f"[{lo:g}, {hi:g}]; give a rho_range that holds exactly one")
+        out = np.empty(len(z))
+        has_exact = exact.any(axis=1)
+        out[has_exact] = grid[np.argmax(exact[has_exact], axis=1)]
+        rows = np.nonzero(~has_exact)[0]
+        cols = np.argmax(change[rows], axis=1)
+        out[rows] = bracketed_root(lambda r, zz: g(rho=r, z=zz), grid[cols], grid[cols + 1], args=(z[rows],))
+        return out
+    return radius
+
+
+def _profile_radius(path, base_dir, z1, z2, field):
+    """PCHIP interpolation of a ``z,radius`` CSV table (header line allowed)."""
+    import os
+    full = path if base_dir is None or os.path.isabs(path) else os.path.join(base_dir, path)
+    try:
+        data = np.genfromtxt(full, delimiter=",", names=True, dtype=float)
+        z, r = np.asarray(data["z"], float), np.asarray(data["radius"], float)
+    except (OSError, ValueError) as exc:
+        raise SpecError(f"{field}: cannot read {path!r} as a CSV table with columns z,radius ({exc})") from None
+    if z.size < 2 or not np.all(np.isfinite(z)) or not np.all(np.isfinite(r)) or np.any(np.diff(z) <= 0):
+        raise SpecError(f"{field}: {path!r} needs at least two rows with finite values and strictly increasing z")
+    if z1 < z[0] or z2 > z[-1]:
+        raise SpecError(f"{field}: the table covers z in [{z[0]:g}, {z[-1]:g}], not the requested [{z1:g}, {z2:g}]")
+    spline = PchipInterpolator(z, r)
+    return spline, f"profile {path}"
