@@ -16,7 +16,7 @@ from .states import KINDS, stable_states
 from .unit import is_valid_unit
 
 __all__ = ["Check", "layer_compatibility", "convex_cells", "no_locking", "bistable_as_designed",
-           "developability", "ring_fit", "facet_fit", "design_checks"]
+           "developability", "ring_fit", "facet_fit", "energy_targets_met", "design_checks"]
 
 
 @dataclass(frozen=True)
@@ -25,6 +25,11 @@ class Check:
     passed: bool
     value: float
     tolerance: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "passed", bool(self.passed))
+        object.__setattr__(self, "value", float(self.value))
+        object.__setattr__(self, "tolerance", float(self.tolerance))
 
     def to_dict(self):
         return asdict(self)
@@ -121,6 +126,25 @@ def facet_fit(t, surface, samples=6):
     P = np.einsum("sk,tkx->tsx", w, tris).reshape(-1, 3)
     rho = np.hypot(P[:, 0], P[:, 1])
     return float(np.max(surface.distance(rho, P[:, 2])))
+
+
+def energy_targets_met(t, targets):
+    """Designed heights and barriers equal the targets (4.2): largest relative error.
+
+    Heights are compared through the states the unit model finds (relative to
+    ``c_1``), barriers through ``Ubar(h0, phi0) c_i / c_1``.
+    """
+    s = stable_states(t.units)
+    worst = 0.0
+    for i, tg in enumerate(targets):
+        hs = np.sort(s.h[i][s.kind[i] >= 0])[::-1]
+        if len(hs) != 2:
+            worst = np.inf
+            break
+        worst = max(worst, abs(hs[0] - tg["h1"]) / t.c[0], abs(hs[1] - tg.get("h2", 0.0)) / t.c[0],
+                    abs(t.barrier[i] - tg["barrier"]) / tg["barrier"])
+    return Check("energy targets met (max relative error of heights and barriers)", worst <= tol.DESIGN_RTOL,
+                 float(worst), tol.DESIGN_RTOL)
 
 
 def design_checks(t, surface=None, *, developable=False):

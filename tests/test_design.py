@@ -141,8 +141,8 @@ def test_invalid_specs_are_refused_naming_design_and_field(mutate, needle):
 def test_kinds_not_yet_solved_are_refused_clearly():
     with pytest.raises(NotSupportedError, match="developable surfaces"):
         solve(spec_for("dev", FIG8["hyperboloid"], developable=True))
-    with pytest.raises(NotSupportedError, match="energy programming"):
-        solve({"name": "e", "kind": "energy", "n": 10, "targets": [{"h1": 0.6, "barrier": 1e-4}]})
+    with pytest.raises(NotSupportedError, match="method 'baseline'"):
+        solve(spec_for("h", FIG8["hyperboloid"]), method="baseline")
 
 
 # ------------------------------------------------------------------------ CLI

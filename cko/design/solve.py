@@ -12,11 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import Check, design_checks, facet_fit, ring_fit
+from ..checks import Check, design_checks, energy_targets_met, facet_fit, ring_fit
 from ..errors import CkoError, SpecError
 from ..spec import load_spec
 from ..surface import TargetSurface
 from ..tessellation import Tessellation
+from .energy import solve_energy
 from .nondevelopable import solve_nondevelopable
 
 __all__ = ["DesignResult", "NotSupportedError", "solve"]
@@ -90,20 +91,31 @@ def solve(spec, method="auto") -> DesignResult:
         raise SpecError(f"method must be 'auto' or 'baseline', got {method!r}")
     spec, base_dir = load_spec(spec)
     name = spec["name"]
-    if spec["kind"] != "surface" or spec["developable"] or method != "auto":
-        what = ("energy programming" if spec["kind"] == "energy" else
-                "developable surfaces" if spec["developable"] else f"method {method!r}")
+    if method != "auto" or (spec["kind"] == "surface" and spec["developable"]):
+        what = "developable surfaces" if spec["kind"] == "surface" and spec["developable"] else f"method {method!r}"
         raise NotSupportedError(f"design {name!r}: {what} is not available in this version yet "
-                                "(non-developable surface designs are)")
+                                "(non-developable surface designs and energy designs are)")
+    if spec["kind"] == "energy":
+        return _solve_energy(spec)
+    return _solve_surface(spec, base_dir)
+
+
+def _named(name, fn, *args, **kw):
+    """Run a solver; prefix its errors with the design's name."""
+    try:
+        return fn(*args, **kw)
+    except CkoError as exc:
+        raise type(exc)(f"design {name!r}: {exc}") from None
+
+
+def _solve_surface(spec, base_dir):
+    name = spec["name"]
     surface = TargetSurface.from_spec(spec["surface"], name=name, base_dir=base_dir)
     m, n = spec["layers"], spec["n"]
     h1 = _heights(spec, m, "deployed", None)
     h2 = _heights(spec, m, "folded", 0.0)
     t0 = time.perf_counter()
-    try:
-        t = solve_nondevelopable(surface, n, m, h1=h1, h2=h2)
-    except CkoError as exc:
-        raise type(exc)(f"design {name!r}: {exc}") from None
+    t = _named(name, solve_nondevelopable, surface, n, m, h1=h1, h2=h2)
     seconds = time.perf_counter() - t0
     checks = design_checks(t, surface, developable=False)
     facet = facet_fit(t, surface)
@@ -114,3 +126,21 @@ def solve(spec, method="auto") -> DesignResult:
     solver = {"method": "closed form (3.2)-(3.7)", "seconds": seconds, "residual": fit["max_ring_error"],
               "branches": 1}
     return DesignResult(spec, t, checks, fit, solver)
+
+
+def _solve_energy(spec):
+    name, n, targets = spec["name"], spec["n"], spec["targets"]
+    t0 = time.perf_counter()
+    chosen, branches = _named(name, solve_energy, n, targets)
+    seconds = time.perf_counter() - t0
+    checks = design_checks(chosen) + [energy_targets_met(chosen, targets)]
+    records = []
+    for b in branches:
+        ok = all(c.passed for c in design_checks(b) + [energy_targets_met(b, targets)])
+        records.append({"radii": [float(x) for x in b.radii], "c": [float(x) for x in b.c],
+                        "valid": ok, "chosen": b is chosen})
+    solver = {"method": "reduction 3: scan + Brent over every branch", "seconds": seconds,
+              "residual": checks[-1].value, "branches": records,
+              "rule": "least ring-radius variation (max R / min R), then smallest total c, "
+                      "then first layer narrowing upward"}
+    return DesignResult(spec, chosen, checks, {"max_ring_error": None, "max_facet_error": None}, solver)

@@ -1,0 +1,207 @@
+"""Energy programming (section 4, (4.2)): prescribed stable heights and barriers.
+
+Reduction 3 of the math notes.  Everything is non-dimensional with
+``c_1 = 1`` (4.1).  For a layer with rings ``R_i``, ``R_{i+1}`` and targets
+``h1``, ``h2`` the geometry is the closed form of reduction 1
+(:func:`cko.design.nondevelopable.layer_geometry`), ``h0`` follows from (2.9)
+and the barrier is ``Ubar(h0, phi0) c_i / c_1``.  So:
+
+- layer 1 is two equations (``c_1 = 1``, barrier = target) in ``(R_1, R_2)``.
+  With ``P = R_1 R_2`` and ``D = R_1 - R_2``, ``c_1 = 1`` reads
+  ``D^2 = 1 - h1^2 - 4 P sin^2(phi1(P)/2)``, so for each ``P`` in
+  ``[P_min, P_max]`` there are two rings, ``D = +-sqrt(...)`` (a cone
+  narrowing or widening upward): the barrier equation is one scalar equation
+  in ``P`` on each of the two branches;
+- each later layer is one equation (barrier = target) in ``R_{i+1}``.
+
+Each scalar equation is scanned over its whole feasible interval, every sign
+change (and every sign flip at an extremum between samples) is bracketed and
+polished by Brent's method: all branches are found, none depends on a guess.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..energy import energy_bar
+from ..errors import InfeasibleDesignError
+from ..states import saddle_point
+from ..tessellation import Tessellation
+from ..unit import Units, is_valid_unit
+from .nondevelopable import layer_geometry
+
+__all__ = ["layer_barrier", "first_layer_branches", "next_layer_branches", "solve_energy", "SCAN_POINTS",
+           "TOP_RADIUS_SPAN", "MAX_BRANCHES"]
+
+#: Samples of each scalar equation over its feasible interval (brackets).
+SCAN_POINTS = 400
+#: Later layers: top radii are searched up to this multiple of the feasible minimum
+#: (beyond, the cells are needles far outside any fabricable design).
+TOP_RADIUS_SPAN = 1e3
+#: At most this many complete branches are enumerated.
+MAX_BRANCHES = 256
+
+
+def layer_barrier(n, R_bottom, R_top, h1, h2, c_ref=1.0):
+    """Barrier ``Ubar(h0, phi0) c / c_ref`` of layers built by reduction 1 (vectorised).
+
+    Returns ``(barrier, c, beta, phi1, phi2)``; NaN where the layer is not a
+    valid bistable unit (no cell, non-convex cell, or no saddle).
+    """
+    R_bottom, R_top, h1, h2 = np.broadcast_arrays(*(np.asarray(x, float) for x in (R_bottom, R_top, h1, h2)))
+    g = layer_geometry(n, R_bottom, R_top, h1, h2)
+    s = np.sin(np.pi / n)
+    ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1.0) & np.isfinite(g["c"])
+    ok &= is_valid_unit(n, 2 * R_top * s, 2 * R_bottom * s, np.where(ok, g["c"], 1.0), np.where(ok, g["beta"], 1.0))
+    out = np.full(R_bottom.shape, np.nan)
+    if np.any(ok):
+        u = Units(n, 2 * R_top[ok] * s, 2 * R_bottom[ok] * s, g["c"][ok], g["beta"][ok])
+        h0, phi0 = saddle_point(u)
+        e = energy_bar(u, np.nan_to_num(h0), phi0) * g["c"][ok] / c_ref
+        out[ok] = np.where(np.isnan(h0), np.nan, e)
+    return out, g["c"], g["beta"], g["phi1"], g["phi2"]
+
+
+def _roots(fun, grid):
+    """All roots of ``fun`` on ``grid`` (sign changes between finite neighbours, polished)."""
+    v = fun(grid)
+    roots = []
+    for i in range(len(grid) - 1):
+        a, b = v[i], v[i + 1]
+        if not (np.isfinite(a) and np.isfinite(b)):
+            continue
+        if a == 0.0:
+            roots.append(grid[i])
+        elif a * b < 0:
+            roots.append(brentq(lambda x: float(fun(np.array([x]))[0]), grid[i], grid[i + 1], xtol=1e-300,
+                                rtol=4 * np.finfo(float).eps, maxiter=500))
+    return roots, v
+
+
+def _rings_from_PD(P, D):
+    R1 = 0.5 * (D + np.sqrt(D * D + 4.0 * P))
+    return R1, R1 - D
+
+
+def first_layer_branches(n, h1, h2, barrier):
+    """All ``(R_1, R_2)`` with ``c_1 = 1`` and the target barrier for layer 1.
+
+    Returns
+    -------
+    roots : list of (R1, R2)
+    achievable : (float, float)
+        Smallest and largest barrier over the feasible set (for messages).
+    """
+    cn = np.cos(np.pi / n)
+    k = (h1 * h1 - h2 * h2) / (4.0 * cn)
+    if not (1.0 > h1 > h2 >= 0.0):
+        raise InfeasibleDesignError(f"layer 1: heights must satisfy c_1 = 1 > h1 > h2 >= 0 "
+                                    f"(h1 = {h1:g}, h2 = {h2:g})")
+    P_min = k / cn                                       # phi1 = 0 (isosceles trapezoid)
+
+    def slack(P):                                        # D^2 as a function of P
+        phi1 = np.arccos(np.clip(k / P, -1.0, 1.0)) - np.pi / n
+        return 1.0 - h1 * h1 - 4.0 * P * np.sin(0.5 * phi1) ** 2
+
+    if slack(P_min) <= 0:
+        raise InfeasibleDesignError(f"layer 1: no unit with c_1 = 1 has h1 = {h1:g}, h2 = {h2:g}")
+    hi = P_min * 2.0
+    while slack(hi) > 0:
+        hi *= 2.0
+    P_max = brentq(slack, P_min, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps)
+    t = np.linspace(0.0, 1.0, SCAN_POINTS)
+    grid = P_min + (P_max - P_min) * (0.5 - 0.5 * np.cos(np.pi * t))     # dense at both ends
+    roots, seen = [], []
+    for sign in (1.0, -1.0):
+        def fun(P, sign=sign):
+            D = sign * np.sqrt(np.clip(slack(P), 0.0, None))
+            R1, R2 = _rings_from_PD(P, D)
+            return layer_barrier(n, R1, R2, h1, h2)[0] - barrier
+        r, v = _roots(fun, grid)
+        seen.append(v + barrier)
+        for P in r:
+            D = sign * np.sqrt(max(slack(P), 0.0))
+            R1, R2 = _rings_from_PD(P, D)
+            if not any(abs(R1 - x) <= 1e-12 * R1 and abs(R2 - y) <= 1e-12 * R2 for x, y in roots):
+                roots.append((float(R1), float(R2)))
+    allv = np.concatenate(seen)
+    allv = allv[np.isfinite(allv)]
+    return roots, (float(allv.min()), float(allv.max())) if allv.size else (np.nan, np.nan)
+
+
+def next_layer_branches(n, R_bottom, h1, h2, barrier):
+    """All top radii ``R_{i+1}`` giving the target barrier (units of ``c_1 = 1``)."""
+    cn = np.cos(np.pi / n)
+    if not h1 > h2 >= 0.0:
+        raise InfeasibleDesignError(f"heights must satisfy h1 > h2 >= 0 (h1 = {h1:g}, h2 = {h2:g})")
+    r_min = (h1 * h1 - h2 * h2) / (4.0 * R_bottom * cn * cn)
+    grid = r_min * np.geomspace(1.0, TOP_RADIUS_SPAN, SCAN_POINTS)
+    roots, v = _roots(lambda r: layer_barrier(n, R_bottom, r, h1, h2)[0] - barrier, grid)
+    v = v[np.isfinite(v)] + barrier
+    return [float(r) for r in roots], (float(v.min()), float(v.max())) if v.size else (np.nan, np.nan)
+
+
+def _branch_tessellation(n, rings, targets):
+    R = np.asarray(rings)
+    h1 = np.array([t["h1"] for t in targets])
+    h2 = np.array([t["h2"] for t in targets])
+    g = layer_geometry(n, R[:-1], R[1:], h1, h2)
+    b = 2.0 * R * np.sin(np.pi / n)
+    return Tessellation(n=n, b=b, c=g["c"], beta=g["beta"], h1=h1, phi1=g["phi1"], h2=h2, phi2=g["phi2"])
+
+
+def solve_energy(n, targets):
+    """Every tessellation meeting the energy targets, and the chosen one.
+
+    Parameters
+    ----------
+    n : int
+    targets : list of dict
+        ``{"h1", "h2", "barrier"}`` per layer, bottom first, in units of
+        ``c_1`` and ``EA c_1``.
+
+    Returns
+    -------
+    chosen : Tessellation
+    branches : list of Tessellation
+        All solutions found (the chosen one included).
+
+    Raises
+    ------
+    InfeasibleDesignError
+        Naming the first layer whose target no branch reaches, with the
+        barrier range achievable there at the given heights.
+
+    Notes
+    -----
+    Choice rule: the branch whose ring radii vary least (smallest
+    ``max R / min R``: the most nearly cylindrical, most compact tube), ties
+    (to 1e-9) broken by the smaller total crease length, then by the first
+    layer narrowing upward (``R_1 >= R_2``).
+    """
+    t0 = targets[0]
+    first, rng = first_layer_branches(n, t0["h1"], t0["h2"], t0["barrier"])
+    if not first:
+        raise InfeasibleDesignError(f"layer 1: barrier {t0['barrier']:g} is not reachable with h1 = {t0['h1']:g}, "
+                                    f"h2 = {t0['h2']:g}, c_1 = 1; achievable barriers: [{rng[0]:.6g}, {rng[1]:.6g}]")
+    partial = [list(p) for p in first]
+    for i, t in enumerate(targets[1:], start=2):
+        grown, ranges = [], []
+        for rings in partial:
+            tops, rng = next_layer_branches(n, rings[-1], t["h1"], t["h2"], t["barrier"])
+            ranges.append(rng)
+            grown += [rings + [r] for r in tops]
+        if not grown:
+            lo = min(r[0] for r in ranges)
+            hi = max(r[1] for r in ranges)
+            raise InfeasibleDesignError(f"layer {i}: barrier {t['barrier']:g} is not reachable with "
+                                        f"h1 = {t['h1']:g}, h2 = {t['h2']:g} on any branch of the layers below; "
+                                        f"achievable barriers: [{lo:.6g}, {hi:.6g}] (units of EA c_1)")
+        partial = grown[:MAX_BRANCHES]
+    branches = [_branch_tessellation(n, rings, targets) for rings in partial]
+    key = lambda tt: (round(float(np.max(tt.radii) / np.min(tt.radii)), 9), round(float(np.sum(tt.c)), 9),  # noqa: E731
+                      float(tt.radii[1] - tt.radii[0]))
+    return min(branches, key=key), branches

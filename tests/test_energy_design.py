@@ -1,0 +1,129 @@
+"""Energy programming (section 4): prescribed stable heights and barriers."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+
+from cko import InfeasibleDesignError, Units, is_valid_unit, solve, stable_states, zero_energy_states
+from cko.design.energy import solve_energy
+
+
+def energy_spec(n, targets, name="e"):
+    return {"name": name, "kind": "energy", "n": n, "targets": [dict(zip(("h1", "h2", "barrier"), t)) for t in targets]}
+
+
+FIG11 = ([(10, 0.8, h2, 1e-3) for h2 in (0.2, 0.4, 0.6)]            # (a)
+         + [(10, h1, 0.2, 1e-3) for h1 in (0.6, 0.7, 0.8)]          # (b)
+         + [(10, 0.8, 0.2, u) for u in (2e-3, 4e-3, 6e-3)]          # (c)
+         + [(n, 0.6, 0.2, 1e-4) for n in (6, 8, 10)])               # (d)
+
+
+@pytest.mark.parametrize("n, h1, h2, barrier", FIG11)
+def test_figure11_targets_are_met_on_every_branch(n, h1, h2, barrier):
+    r = solve(energy_spec(n, [(h1, h2, barrier)]))
+    assert r.passed, [c for c in r.checks if not c.passed]
+    t = r.tessellation
+    assert t.c[0] == pytest.approx(1.0, rel=1e-14)                  # c_1 = 1 (4.1)
+    s = stable_states(t.units)
+    assert sorted(s.h[0][s.kind[0] >= 0]) == pytest.approx([h2, h1], rel=1e-10, abs=1e-12)
+    assert t.barrier[0] == pytest.approx(barrier, rel=1e-10)
+    branches = r.solver["branches"]
+    # both cone directions (narrowing and widening upward) are found, each valid
+    assert len(branches) == 2 and all(b["valid"] for b in branches)
+    assert sum(b["chosen"] for b in branches) == 1
+    (R1a, R2a), (R1b, R2b) = (b["radii"] for b in branches)
+    assert (R1a - R2a) * (R1b - R2b) < 0
+
+
+def test_figure12_bilayer_collapses_in_order_of_barrier():
+    r = solve(energy_spec(10, [(0.6, 0.0, 1e-4), (0.4, 0.0, 5e-4)]))
+    assert r.passed
+    assert np.allclose(r.tessellation.barrier, [1e-4, 5e-4], rtol=1e-10)
+    assert np.allclose(r.tessellation.h1, [0.6, 0.4]) and np.all(r.tessellation.h2 == 0)
+    assert len(r.solver["branches"]) >= 2
+
+
+def test_figure12_trilayer():
+    targets = [(0.8, 0.0, 6e-4), (0.6, 0.0, 1e-3), (0.4, 0.0, 2e-3)]
+    # With n = 10 the first target is just out of reach: the smallest barrier of a
+    # unit with c = 1, h1 = 0.8, h2 = 0 is that of the cylinder (R1 = R2),
+    # 6.054e-4 > 6e-4.  The caption does not state n; the paper's optimiser
+    # minimises (U - target)^2 and would return that nearest design.
+    with pytest.raises(InfeasibleDesignError, match=r"layer 1: barrier 0.0006 is not reachable.*\[0.00060541"):
+        solve(energy_spec(10, targets))
+    r = solve(energy_spec(8, targets))
+    assert r.passed
+    assert np.allclose(r.tessellation.barrier, [6e-4, 1e-3, 2e-3], rtol=1e-10)
+
+
+def test_unreachable_barrier_is_refused_with_the_achievable_range():
+    with pytest.raises(InfeasibleDesignError) as info:
+        solve(energy_spec(10, [(0.6, 0.2, 5.0)]))
+    msg = str(info.value)
+    assert "design 'e': layer 1: barrier 5 is not reachable" in msg and "achievable barriers: [" in msg
+    lo, hi = (float(x) for x in msg.split("[")[-1].rstrip("]").split(","))
+    assert 0 < lo < hi < 5.0
+
+
+def test_unreachable_upper_layer_names_that_layer():
+    # on the two branches of layer 1 the second layer reaches at most 6.9e-3
+    with pytest.raises(InfeasibleDesignError, match=r"layer 2: barrier 0.1 is not reachable.*achievable"):
+        solve(energy_spec(10, [(0.6, 0.0, 1e-4), (0.4, 0.0, 0.1)]))
+
+
+def test_heights_not_below_c1_are_refused():
+    with pytest.raises(InfeasibleDesignError, match="c_1 = 1 > h1 > h2"):
+        solve(energy_spec(10, [(1.2, 0.0, 1e-3)]))
+
+
+def _random_energy_tessellation(rng, n, m, draws=20_000):
+    """Random valid bistable layers, normalised to c_1 = 1."""
+    while True:
+        b = rng.uniform(0.3, 1.2, m + 1)
+        c, beta = np.empty(m), np.empty(m)
+        for i in range(m):
+            ci = rng.uniform(0.5, 2.0, draws) if i else np.ones(draws)
+            bi = rng.uniform(0.3, 2.8, draws)
+            ok = is_valid_unit(n, b[i + 1], b[i], ci, bi)
+            ci, bi = ci[ok], bi[ok]
+            h, _ = zero_energy_states(Units(n, b[i + 1], b[i], ci, bi))
+            s = stable_states(Units(n, b[i + 1], b[i], ci, bi))
+            good = np.nonzero(np.all(np.isfinite(h), axis=1) & (h[:, 0] > h[:, 1] + 0.05) & (s.count == 2))[0]
+            if good.size == 0:
+                break
+            c[i], beta[i] = ci[good[0]], bi[good[0]]
+        else:
+            return b, c, beta
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_closed_loop_random_geometry_is_among_the_branches(seed):
+    rng = np.random.default_rng(100 + seed)
+    n, m = int(rng.integers(5, 14)), int(rng.integers(1, 4))
+    b, c, beta = _random_energy_tessellation(rng, n, m)
+    u = Units(n, b[1:], b[:-1], c, beta)
+    h, _ = zero_energy_states(u)
+    s = stable_states(u)
+    targets = [{"h1": float(h[i, 0]), "h2": float(h[i, 1]), "barrier": float(s.saddle_energy[i] * c[i])}
+               for i in range(m)]
+    chosen, branches = solve_energy(n, targets)
+    R = b / (2 * np.sin(np.pi / n))
+    match = [t for t in branches if np.allclose(t.radii, R, rtol=1e-10)]
+    assert len(match) == 1
+    t = match[0]
+    assert np.allclose(t.c, c, rtol=1e-10) and np.allclose(t.beta, beta, rtol=1e-10)
+    assert np.allclose(t.barrier, [x["barrier"] for x in targets], rtol=1e-10)
+
+
+def test_cli_energy_design(tmp_path):
+    (tmp_path / "e.yaml").write_text(yaml.safe_dump(energy_spec(10, [(0.6, 0.0, 1e-4), (0.4, 0.0, 5e-4)], "bilayer")))
+    p = subprocess.run(["cko", "design", str(tmp_path / "e.yaml"), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    d = json.loads((tmp_path / "o" / "design.json").read_text())
+    assert d["kind"] == "energy" and [x["barrier"] for x in d["layers"]] == pytest.approx([1e-4, 5e-4], rel=1e-10)
+    assert d["fit"] == {"max_ring_error": None, "max_facet_error": None}
+    assert len(d["solver"]["branches"]) >= 2
