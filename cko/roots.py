@@ -35,8 +35,11 @@ def bracketed_root(f, lo, hi, args=()):
     args = tuple(np.broadcast_to(np.asarray(a), lo.shape) for a in args)
     flo, fhi = f(lo, *args), f(hi, *args)
     out = np.where(flo == 0.0, lo, np.where(fhi == 0.0, hi, np.nan))
-    todo = np.isnan(out) & (lo < hi)
-    out = np.where(~todo & np.isnan(out), 0.5 * (lo + hi), out)
+    todo = np.isnan(out) & (lo < hi) & (np.sign(flo) != np.sign(fhi))
+    # A bracket whose end values came out with equal signs (the caller's scan
+    # and this evaluation differ in the last bits, right next to a root):
+    # the end with the smaller residual is the root to that accuracy.
+    out = np.where(~todo & np.isnan(out), np.where(np.abs(flo) <= np.abs(fhi), lo, hi), out)
     if np.count_nonzero(todo) > _SCALAR_LIMIT:
         sub = tuple(a[todo] for a in args)
         res = find_root(f, (lo[todo], hi[todo]), args=sub,
@@ -48,7 +51,7 @@ def bracketed_root(f, lo, hi, args=()):
         for i in zip(*np.nonzero(todo)):
             xtol = ROOT_XRTOL * max(abs(lo[i]), abs(hi[i]))     # roots near 0: relative to the bracket
             scalar_args = tuple(a[i] for a in args)
-            out[i] = brentq(lambda x, sa=scalar_args: float(f(np.float64(x), *sa)),
+            out[i] = brentq(lambda x, sa=scalar_args: np.asarray(f(np.float64(x), *sa)).item(),
                             lo[i], hi[i], xtol=xtol, rtol=ROOT_XRTOL, maxiter=500)
     return out
 

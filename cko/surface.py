@@ -151,13 +151,20 @@ class TargetSurface:
 
 
 def _implicit_radius(g, lo, hi, field):
-    """``R(z)``: the unique root of ``g(rho, z) = 0`` in ``[lo, hi]`` (refused if none or several)."""
-    grid = np.concatenate([np.linspace(lo, hi, IMPLICIT_SCAN // 2),
-                           lo + (hi - lo) * np.geomspace(1e-6, 1.0, IMPLICIT_SCAN // 2)])
-    grid = np.unique(grid)
+    """``R(z)``: the unique root of ``g(rho, z) = 0`` in ``[lo, hi]`` (refused if none or several).
 
-    def radius(z):
-        z = np.atleast_1d(z)
+    The first call scans ``rho`` at :data:`IMPLICIT_SCAN` points for 2049
+    heights and keeps a PCHIP guide through the roots; later calls bracket each
+    root around the guide (``+- 2 %`` of the range of ``rho``), falling back to
+    the full scan where that bracket fails, and polish it by Chandrupatla's
+    method, so every radius is a root of ``g`` to machine precision.
+    """
+    grid = np.unique(np.concatenate([np.linspace(lo, hi, IMPLICIT_SCAN // 2),
+                                     lo + (hi - lo) * np.geomspace(1e-6, 1.0, IMPLICIT_SCAN // 2)]))
+    f = lambda r, zz: g(rho=r, z=zz)  # noqa: E731
+    guide = {}
+
+    def scan(z):
         G = g(rho=grid[None, :], z=z[:, None])
         s = np.sign(G)
         change = s[:, :-1] * s[:, 1:] < 0
@@ -172,8 +179,37 @@ def _implicit_radius(g, lo, hi, field):
         out[has_exact] = grid[np.argmax(exact[has_exact], axis=1)]
         rows = np.nonzero(~has_exact)[0]
         cols = np.argmax(change[rows], axis=1)
-        out[rows] = bracketed_root(lambda r, zz: g(rho=r, z=zz), grid[cols], grid[cols + 1], args=(z[rows],))
+        out[rows] = bracketed_root(f, grid[cols], grid[cols + 1], args=(z[rows],))
         return out
+
+    def radius(z):
+        z = np.asarray(z, float)
+        flat = z.ravel()
+        if "spline" not in guide:
+            zs = np.linspace(np.min(flat), np.max(flat), 2049) if flat.size > 2049 else np.unique(flat)
+            if zs.size >= 2:
+                guide["spline"] = PchipInterpolator(zs, scan(zs))
+                guide["z"] = (zs[0], zs[-1])
+            else:
+                return scan(flat).reshape(z.shape)
+        spline, (z_lo, z_hi) = guide["spline"], guide["z"]
+        inside = (flat >= z_lo) & (flat <= z_hi)
+        out = np.empty(flat.size)
+        if np.any(~inside):
+            out[~inside] = scan(flat[~inside])
+        if np.any(inside):
+            zi = flat[inside]
+            r0 = spline(zi)
+            d = 0.02 * (hi - lo)
+            a, b = np.clip(r0 - d, lo, hi), np.clip(r0 + d, lo, hi)
+            ok = np.sign(f(a, zi)) * np.sign(f(b, zi)) <= 0
+            res = np.empty(zi.size)
+            if np.any(ok):
+                res[ok] = bracketed_root(f, a[ok], b[ok], args=(zi[ok],))
+            if np.any(~ok):
+                res[~ok] = scan(zi[~ok])
+            out[inside] = res
+        return out.reshape(z.shape)
     return radius
 
 

@@ -139,8 +139,6 @@ def test_invalid_specs_are_refused_naming_design_and_field(mutate, needle):
 
 
 def test_kinds_not_yet_solved_are_refused_clearly():
-    with pytest.raises(NotSupportedError, match="developable surfaces"):
-        solve(spec_for("dev", FIG8["hyperboloid"], developable=True))
     with pytest.raises(NotSupportedError, match="method 'baseline'"):
         solve(spec_for("h", FIG8["hyperboloid"]), method="baseline")
 
@@ -165,7 +163,7 @@ def test_cli_design_writes_design_json(tmp_path):
     (spec_for("x", {"radius": "__import__('os')", "z": [0, 1]}), 2, "surface.radius"),
     ({"name": "x", "kind": "surface", "n": 10}, 2, "field 'layers': missing"),
     (spec_for("tall", {"radius": "1", "z": [0, 10]}, m=2), 4, "layer 1"),
-    (spec_for("dev", FIG8["hyperboloid"], developable=True), 5, "developable"),
+    (spec_for("dev", FIG8["hyperboloid"], developable=True), 4, "not monotone"),
 ])
 def test_cli_design_exit_codes(tmp_path, spec, code, needle):
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(spec))

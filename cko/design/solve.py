@@ -17,6 +17,7 @@ from ..errors import CkoError, SpecError
 from ..spec import load_spec
 from ..surface import TargetSurface
 from ..tessellation import Tessellation
+from .developable import solve_developable
 from .energy import solve_energy
 from .nondevelopable import solve_nondevelopable
 
@@ -91,10 +92,9 @@ def solve(spec, method="auto") -> DesignResult:
         raise SpecError(f"method must be 'auto' or 'baseline', got {method!r}")
     spec, base_dir = load_spec(spec)
     name = spec["name"]
-    if method != "auto" or (spec["kind"] == "surface" and spec["developable"]):
-        what = "developable surfaces" if spec["kind"] == "surface" and spec["developable"] else f"method {method!r}"
-        raise NotSupportedError(f"design {name!r}: {what} is not available in this version yet "
-                                "(non-developable surface designs and energy designs are)")
+    if method != "auto":
+        raise NotSupportedError(f"design {name!r}: method {method!r} is not available in this version yet "
+                                "(the generic-optimiser baseline comes with the benchmark)")
     if spec["kind"] == "energy":
         return _solve_energy(spec)
     return _solve_surface(spec, base_dir)
@@ -114,17 +114,25 @@ def _solve_surface(spec, base_dir):
     m, n = spec["layers"], spec["n"]
     h1 = _heights(spec, m, "deployed", None)
     h2 = _heights(spec, m, "folded", 0.0)
+    developable = spec["developable"]
     t0 = time.perf_counter()
-    t = _named(name, solve_nondevelopable, surface, n, m, h1=h1, h2=h2)
+    if developable:
+        if spec.get("heights"):
+            raise SpecError(f"design {name!r}: field 'heights': developable designs solve for their heights "
+                            "(h2 = 0); leave heights out")
+        t, branches = _named(name, solve_developable, surface, n, m)
+        method, nbranch = "shooting on the developability constant (3.9), exact", len(branches)
+    else:
+        t = _named(name, solve_nondevelopable, surface, n, m, h1=h1, h2=h2)
+        method, nbranch = "closed form (3.2)-(3.7)", 1
     seconds = time.perf_counter() - t0
-    checks = design_checks(t, surface, developable=False)
+    checks = design_checks(t, surface, developable=developable)
     facet = facet_fit(t, surface)
     tol = spec["surface"].get("tolerance")
     if tol is not None:
         checks.append(Check("surface fit (max facet deviation, length units)", facet <= tol, facet, float(tol)))
     fit = {"max_ring_error": ring_fit(t, surface) * float(np.max(t.radii)), "max_facet_error": facet}
-    solver = {"method": "closed form (3.2)-(3.7)", "seconds": seconds, "residual": fit["max_ring_error"],
-              "branches": 1}
+    solver = {"method": method, "seconds": seconds, "residual": fit["max_ring_error"], "branches": nbranch}
     return DesignResult(spec, t, checks, fit, solver)
 
 

@@ -1,0 +1,95 @@
+"""Developable curvature programming: (3.2)-(3.7) with (3.9)."""
+
+import numpy as np
+import pytest
+import yaml
+from scipy.optimize import brentq
+
+from cko import InfeasibleDesignError, SpecError, solve
+from cko.design.nondevelopable import layer_geometry
+from cko.unit import _cell_angles, flat_cell
+
+FIG10 = {
+    # figure 10 of the paper: m = 6, n = 10, 0 <= z <= 12
+    "hyperboloid": {"implicit": "(z + 6)*rho - 54", "rho_range": [0.1, 50], "z": [0, 12]},
+    "paraboloid": {"implicit": "rho**2 + 6*z - 81", "rho_range": [0.1, 50], "z": [0, 12]},
+    "cone": {"implicit": "2*rho + z - 18", "rho_range": [0.1, 50], "z": [0, 12]},
+}
+
+
+def dev_spec(name, surface, m=6, n=10):
+    return {"name": name, "kind": "surface", "n": n, "layers": m, "developable": True, "surface": surface}
+
+
+@pytest.mark.parametrize("name", sorted(FIG10))
+def test_figure10_surfaces_have_exact_developable_designs(name):
+    r = solve(dev_spec(name, FIG10[name]))
+    assert r.passed, [c for c in r.checks if not c.passed]
+    t = r.tessellation
+    names = [c.name for c in r.checks]
+    assert any(n.startswith("developability") for n in names)
+    # (3.9): one angle sum for every layer, to 1e-12; rings on the surface; sum of heights (3.6)
+    s = t.units.alpha + t.beta
+    assert np.ptp(s) <= 1e-12
+    assert r.fit["max_ring_error"] <= 1e-12 * np.max(t.radii)
+    assert t.h1.sum() == pytest.approx(12.0, rel=1e-14) and np.all(t.h2 == 0)
+    # interior vertex angle sums (3.8): alpha_i + beta_i + gamma_{i-1} + delta_{i-1} = 2 pi
+    assert np.allclose((s[1:] + (2 * np.pi - s[:-1])), 2 * np.pi, atol=1e-12)
+
+
+def test_cone_design_is_self_similar():
+    t = solve(dev_spec("cone", FIG10["cone"])).tessellation
+    ratio = t.h1[1:] / t.h1[:-1]
+    assert np.ptp(ratio) <= 1e-10                        # heights in geometric progression
+    assert np.ptp(t.beta) <= 1e-10                       # constant beta
+
+
+def test_non_monotone_radius_is_refused_with_remark_3_2():
+    spec = dev_spec("sin", {"radius": "2*sin(-0.6*z) + 4", "z": [-5, 5]})
+    with pytest.raises(InfeasibleDesignError, match=r"design 'sin'.*not monotone.*remark 3.2"):
+        solve(spec)
+
+
+def test_heights_are_not_prescribed_for_developable_designs():
+    spec = dev_spec("h", FIG10["cone"])
+    spec["heights"] = {"deployed": 2.0}
+    with pytest.raises(SpecError, match="field 'heights'"):
+        solve(spec)
+
+
+def _angle_sum(n, R0, R1, h):
+    g = layer_geometry(n, np.array([R0]), np.array([R1]), np.array([h]), np.zeros(1))
+    s = np.sin(np.pi / n)
+    ang = _cell_angles(flat_cell(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"]))
+    return float(ang[0, 1] + g["beta"][0])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_closed_loop_random_developable_geometry_is_recovered(seed, tmp_path):
+    """Rings built forward to satisfy (3.9) -> a surface through them -> exact recovery."""
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(6, 14)), int(rng.integers(2, 6))
+    R = [rng.uniform(4.0, 8.0)]
+    h = rng.uniform(0.6, 1.4, m)
+    S = None
+    for i in range(m):
+        if S is None:                                     # layer 1 fixes the constant
+            R.append(R[0] * rng.uniform(0.8, 0.95))
+            S = _angle_sum(n, R[0], R[1], h[0])
+            continue
+        R.append(brentq(lambda r: _angle_sum(n, R[i], r, h[i]) - S, 0.6 * R[i], R[i] * (1 - 1e-9)))
+    z = np.concatenate([[0.0], np.cumsum(h)])
+    np.savetxt(tmp_path / "rings.csv", np.c_[z, R], delimiter=",", header="z,radius", comments="")
+    spec = dev_spec("loop", {"profile": "rings.csv", "z": [0.0, float(z[-1])]}, m=m, n=n)
+    (tmp_path / "loop.yaml").write_text(yaml.safe_dump(spec))
+    r = solve(str(tmp_path / "loop.yaml"))
+    t = r.tessellation
+    assert r.passed
+    assert np.allclose(t.ring_heights(1), z, rtol=0, atol=1e-10 * z[-1])
+    assert np.allclose(t.radii, R, rtol=1e-10)
+
+
+def test_many_layers():
+    r = solve(dev_spec("cone100", {"radius": "(18 - z)/2", "z": [0, 12]}, m=100))
+    assert r.passed and r.tessellation.m == 100
+    assert np.ptp(r.tessellation.units.alpha + r.tessellation.beta) <= 1e-12
