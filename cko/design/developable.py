@@ -46,7 +46,12 @@ def angle_sum(n, surface, z0, R0, h):
 
 
 def _first_height(n, surface, z0, R0, S):
-    """First ``h`` in ``(0, z2 - z0]`` with ``S_i(h) = S``, elementwise (NaN if none)."""
+    """First ``h`` in ``(0, z2 - z0]`` with ``S_i(h) = S``, elementwise.
+
+    Returns ``(h, overshoot)``: ``h`` is NaN where there is no root;
+    ``overshoot`` is ``S_i(z2 - z0) - S`` where the layer would need to be
+    taller than the height left (``S_i > S`` all the way up), NaN elsewhere.
+    """
     span = surface.z2 - z0
     t = np.linspace(0.0, 1.0, H_SCAN + 1)[1:] ** 2          # dense near h = 0, where S_i varies fastest
     H = span[:, None] * t[None, :]
@@ -59,62 +64,43 @@ def _first_height(n, surface, z0, R0, S):
         rows = np.nonzero(has)[0]
         f = lambda h, z, R, s: angle_sum(n, surface, z, R, h) - s  # noqa: E731
         out[rows] = bracketed_root(f, H[rows, j], H[rows, j + 1], args=(z0[rows], R0[rows], S[rows]))
-    return out
+    over = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
+    return out, np.where(over, V[:, -1], np.nan)
 
 
 def _march(n, surface, m, S):
-    """Ring heights ``(len(S), m + 1)`` for trial sums ``S`` (last ring at z2)."""
+    """Ring heights ``(len(S), m + 1)`` for trial sums ``S`` (last ring at z2), and the
+    overshoot residual of the first layer that needs more height than is left."""
     S = np.atleast_1d(np.asarray(S, float))
     z = np.full((S.size, m + 1), np.nan)
     z[:, 0] = surface.z1
+    over = np.full(S.size, np.nan)
     for i in range(m - 1):
         ok = np.isfinite(z[:, i])
         h = np.full(S.size, np.nan)
         if np.any(ok):
-            h[ok] = _first_height(n, surface, z[ok, i], surface.radius(z[ok, i]), S[ok])
+            h[ok], o = _first_height(n, surface, z[ok, i], surface.radius(z[ok, i]), S[ok])
+            over[ok] = np.where(np.isnan(over[ok]), o, over[ok])
         z[:, i + 1] = z[:, i] + h
     z[:, m] = np.where(np.isfinite(z[:, m - 1]) & (z[:, m - 1] < surface.z2), surface.z2, np.nan)
-    return z
+    return z, over
 
 
 def shooting_residual(n, surface, m, S):
-    """``G(S) = S_m(z2 - z_m) - S`` (rad), vectorised over trial sums; NaN where infeasible."""
-    z = _march(n, surface, m, S)
+    """``G(S) = S_m(z2 - z_m) - S`` (rad), vectorised over trial sums.
+
+    Where an earlier layer already needs more height than is left, the
+    shooting overshoots ``z2`` as it does for ``G > 0``; there ``G`` is that
+    layer's (positive) residual at the height left, so the residual keeps its
+    sign across the edge of the feasible set.  NaN where infeasible otherwise.
+    """
+    z, over = _march(n, surface, m, S)
     last = np.isfinite(z[:, m])
-    G = np.full(z.shape[0], np.nan)
+    G = np.where(np.isfinite(over), over, np.nan)
     if np.any(last):
         G[last] = angle_sum(n, surface, z[last, m - 1], surface.radius(z[last, m - 1]),
                             z[last, m] - z[last, m - 1]) - np.atleast_1d(S)[last]
     return G
-
-
-def _refine_edges(n, surface, m, S, G, iters=60):
-    """Add samples at the edges of the feasible set of ``S``.
-
-    Where the march stops being feasible (the first ``m - 1`` layers already
-    reach ``z2``), ``h_m -> 0`` and ``G -> pi - S``: the residual changes sign
-    in a window that can be far narrower than the scan spacing.  Each
-    finite/NaN transition of the scan is bisected to the edge and the last
-    feasible point is added.
-    """
-    fin = np.isfinite(G)
-    edges = np.nonzero(fin[:-1] != fin[1:])[0]
-    if edges.size == 0:
-        return S, G
-    a = np.where(fin[edges], S[edges], S[edges + 1])          # feasible side
-    b = np.where(fin[edges], S[edges + 1], S[edges])
-    Ga = np.full(a.shape, np.nan)
-    for _ in range(iters):
-        mid = 0.5 * (a + b)
-        Gm = shooting_residual(n, surface, m, mid)
-        ok = np.isfinite(Gm)
-        a, b = np.where(ok, mid, a), np.where(ok, b, mid)
-        Ga = np.where(ok, Gm, Ga)
-        if np.all(Ga > 0):            # a positive residual next to the edge is all the bracket needs
-            break
-    S2, G2 = np.concatenate([S, a]), np.concatenate([G, Ga])
-    order = np.argsort(S2)
-    return S2[order], G2[order]
 
 
 def solve_developable(surface, n, m):
@@ -143,7 +129,6 @@ def solve_developable(surface, n, m):
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
     S = np.concatenate([np.pi - gap[::-1], np.pi + gap])
     G = shooting_residual(n, surface, m, S)
-    S, G = _refine_edges(n, surface, m, S, G)
     sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
     idx = np.nonzero(sign)[0]
     if idx.size == 0:
@@ -152,7 +137,7 @@ def solve_developable(surface, n, m):
     roots = bracketed_root(lambda s: shooting_residual(n, surface, m, s), S[idx], S[idx + 1])
     branches = []
     for s_root in roots:
-        z = _march(n, surface, m, np.array([s_root]))[0]
+        z = _march(n, surface, m, np.array([s_root]))[0][0]
         h1 = np.diff(z)
         R = surface.radius(z)
         g = layer_geometry(n, R[:-1], R[1:], h1, np.zeros(m))
