@@ -21,7 +21,7 @@ from .phase import BarrierMap, PhaseDiagram, barrier_map, phase_diagram
 from .errors import InfeasibleDesignError, SpecError
 from .surface import TargetSurface
 from .tessellation import Tessellation
-from .design import DesignResult, NotSupportedError, solve
+from .design import DesignResult, solve
 
 __version__ = "0.1.0"
 
@@ -74,6 +74,5 @@ __all__ = [
     "TargetSurface",
     "Tessellation",
     "DesignResult",
-    "NotSupportedError",
     "solve",
 ]

@@ -1,8 +1,7 @@
 """Command-line interface: a thin layer over the Python API.
 
 Exit codes: 0 success; 2 invalid input (one line on stderr, no traceback);
-for ``cko design`` also 3 (a check failed), 4 (infeasible spec), 5 (a spec
-this version cannot solve yet).
+for ``cko design`` also 3 (a check failed) and 4 (infeasible spec).
 """
 
 from __future__ import annotations
@@ -22,8 +21,6 @@ EXIT_INVALID = 2
 EXIT_CHECK_FAILED = 3
 #: ``cko design``: no design satisfies the spec (stderr names layer and condition).
 EXIT_INFEASIBLE = 4
-#: ``cko design``: a valid spec of a kind this version cannot solve yet.
-EXIT_UNSUPPORTED = 5
 
 
 class _Parser(argparse.ArgumentParser):
@@ -87,7 +84,7 @@ def _cmd_design(args, out):
     import os
     import tempfile
 
-    from .design import NotSupportedError, solve
+    from .design import solve
     from .errors import InfeasibleDesignError
 
     try:
@@ -95,9 +92,6 @@ def _cmd_design(args, out):
     except InfeasibleDesignError as exc:
         sys.stderr.write(f"cko design: infeasible: {exc}\n")
         return EXIT_INFEASIBLE
-    except NotSupportedError as exc:
-        sys.stderr.write(f"cko design: not supported: {exc}\n")
-        return EXIT_UNSUPPORTED
     os.makedirs(args.out, exist_ok=True)
     target = os.path.join(args.out, "design.json")
     fd, tmp = tempfile.mkstemp(dir=args.out, prefix=".design.", suffix=".json")

@@ -18,11 +18,14 @@ from .tolerances import ROOT_XRTOL
 __all__ = ["bracketed_root", "balance_root_sq"]
 
 
-def bracketed_root(f, lo, hi, args=()):
+def bracketed_root(f, lo, hi, args=(), vectorized=False):
     """Roots of ``f`` on brackets ``[lo, hi]`` (arrays), elementwise.
 
     Requires ``sign(f(lo)) == -sign(f(hi))`` or a zero at an end; ends where
     ``f`` is exactly zero are returned as they are.  Empty input is allowed.
+
+    With ``vectorized=True`` the array solver is used however few the roots
+    (for functions whose cost is per call, not per element).
 
     Returns
     -------
@@ -40,7 +43,7 @@ def bracketed_root(f, lo, hi, args=()):
     # and this evaluation differ in the last bits, right next to a root):
     # the end with the smaller residual is the root to that accuracy.
     out = np.where(~todo & np.isnan(out), np.where(np.abs(flo) <= np.abs(fhi), lo, hi), out)
-    if np.count_nonzero(todo) > _SCALAR_LIMIT:
+    if vectorized or np.count_nonzero(todo) > _SCALAR_LIMIT:
         sub = tuple(a[todo] for a in args)
         res = find_root(f, (lo[todo], hi[todo]), args=sub,
                         tolerances=dict(xrtol=ROOT_XRTOL, xatol=0.0, fatol=0.0, frtol=0.0))
@@ -76,6 +79,13 @@ def balance_root_sq(A, B, K):
     negative.  Bracket: with ``m = min(A, B)``, ``M = max(A, B)`` the residual
     is ``<= 0`` at ``4/K^2 - M`` and ``>= 0`` at ``4/K^2 - m``.
 
+    The residual is also concave in ``s``, so Newton's method started from the
+    lower end of the bracket (residual ``<= 0``) never overshoots: its iterates
+    increase monotonically to the root and stay inside the bracket, converging
+    quadratically at the end.  (Where the lower end is ``s = 0`` and ``A`` or
+    ``B`` vanishes, the start is moved to ``1e-12`` of the bracket, still on
+    the left of the root.)  Vectorised, no solver set-up cost.
+
     Returns
     -------
     s : ndarray
@@ -84,12 +94,27 @@ def balance_root_sq(A, B, K):
     has_root : ndarray of bool
     """
     A, B, K = np.broadcast_arrays(*(np.asarray(x, float) for x in (A, B, K)))
-    has_root = _balance_residual(0.0, A, B, K) < 0.0
+    shape = A.shape
+    A, B, K = (np.ravel(v) for v in (A, B, K))
+    with np.errstate(divide="ignore"):
+        has_root = _balance_residual(0.0, A, B, K) < 0.0
     q = 4.0 / (K * K)
     lo = np.maximum(q - np.maximum(A, B), 0.0)
     hi = np.maximum(q - np.minimum(A, B), 0.0)
-    s = np.zeros(A.shape)
-    if np.any(has_root):
-        s[has_root] = bracketed_root(_balance_residual, lo[has_root], hi[has_root],
-                                     args=(A[has_root], B[has_root], K[has_root]))
-    return s, has_root
+    x = np.where((lo == 0.0) & (np.minimum(A, B) == 0.0), 1e-12 * hi, lo)
+    x = np.where(has_root, x, 0.0)
+    active = has_root.copy()
+    for _ in range(200):
+        if not active.any():
+            break
+        xa, Aa, Ba = x[active], A[active], B[active]
+        ua, ub = 1.0 / np.sqrt(xa + Aa), 1.0 / np.sqrt(xa + Ba)
+        f = K[active] - ua - ub
+        df = 0.5 * (ua ** 3 + ub ** 3)
+        step = np.where(f < 0.0, -f / df, 0.0)            # f >= 0 only at the root (rounding)
+        xn = np.minimum(xa + step, hi[active])
+        x[active] = xn
+        still = step > ROOT_XRTOL * np.maximum(xn, 1e-300)
+        idx = np.flatnonzero(active)
+        active[idx[~still]] = False
+    return x.reshape(shape), has_root.reshape(shape)

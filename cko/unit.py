@@ -313,6 +313,17 @@ class Units:
         from .tolerances import GEOMETRY_RTOL
         return np.abs(self.c ** 2 - self.c_fs ** 2) <= GEOMETRY_RTOL * self.length_scale_sq
 
+    @classmethod
+    def trusted(cls, n, a, b, c, beta):
+        """Units built without validation, for callers that have checked
+        :func:`is_valid_unit` themselves (inner loops of solvers)."""
+        new = object.__new__(cls)
+        n_arr, *rest = np.broadcast_arrays(np.asarray(n), *(np.asarray(x, float) for x in (a, b, c, beta)))
+        object.__setattr__(new, "n", n_arr.astype(np.int64))
+        for name, arr in zip(("a", "b", "c", "beta"), rest):
+            object.__setattr__(new, name, np.array(arr, dtype=float))
+        return new
+
     def _derived(self, fn):
         """Units whose parameter arrays are ``fn(array)``: already valid, not re-validated."""
         new = object.__new__(Units)

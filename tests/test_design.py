@@ -8,7 +8,6 @@ import pytest
 import yaml
 
 from cko import InfeasibleDesignError, SpecError, Units, is_valid_unit, solve, stable_states, zero_energy_states
-from cko.design import NotSupportedError
 
 FIG8 = {
     # figure 8 of the paper, m = 6, n = 10, h1 uniform, h2 = 0
@@ -138,9 +137,17 @@ def test_invalid_specs_are_refused_naming_design_and_field(mutate, needle):
     assert "design 'bad-one'" in str(info.value) and needle in str(info.value)
 
 
-def test_kinds_not_yet_solved_are_refused_clearly():
-    with pytest.raises(NotSupportedError, match="method 'baseline'"):
-        solve(spec_for("h", FIG8["hyperboloid"]), method="baseline")
+def test_unknown_method_is_refused():
+    with pytest.raises(SpecError, match="method must be 'auto' or 'baseline'"):
+        solve(spec_for("h", FIG8["hyperboloid"]), method="magic")
+
+
+def test_baseline_reaches_the_closed_form_design_slowly_and_approximately():
+    spec = spec_for("h", FIG8["hyperboloid"], m=3)
+    exact, base = solve(spec), solve(spec, method="baseline")
+    assert "SLSQP" in base.solver["method"]
+    assert np.allclose(base.tessellation.c, exact.tessellation.c, rtol=1e-4)
+    assert base.solver["seconds"] > exact.solver["seconds"]
 
 
 # ------------------------------------------------------------------------ CLI

@@ -1,5 +1,5 @@
 """Inverse design solvers (sections 3 and 4 of the paper)."""
 
-from .solve import DesignResult, NotSupportedError, solve
+from .solve import DesignResult, solve
 
-__all__ = ["DesignResult", "NotSupportedError", "solve"]
+__all__ = ["DesignResult", "solve"]

@@ -26,6 +26,8 @@ import itertools
 import numpy as np
 from scipy.optimize import brentq
 
+from ..roots import bracketed_root
+
 from ..energy import energy_bar
 from ..errors import InfeasibleDesignError
 from ..states import saddle_point
@@ -37,7 +39,7 @@ __all__ = ["layer_barrier", "first_layer_branches", "next_layer_branches", "solv
            "TOP_RADIUS_SPAN", "MAX_BRANCHES"]
 
 #: Samples of each scalar equation over its feasible interval (brackets).
-SCAN_POINTS = 400
+SCAN_POINTS = 256
 #: Later layers: top radii are searched up to this multiple of the feasible minimum
 #: (beyond, the cells are needles far outside any fabricable design).
 TOP_RADIUS_SPAN = 1e3
@@ -58,27 +60,32 @@ def layer_barrier(n, R_bottom, R_top, h1, h2, c_ref=1.0):
     ok &= is_valid_unit(n, 2 * R_top * s, 2 * R_bottom * s, np.where(ok, g["c"], 1.0), np.where(ok, g["beta"], 1.0))
     out = np.full(R_bottom.shape, np.nan)
     if np.any(ok):
-        u = Units(n, 2 * R_top[ok] * s, 2 * R_bottom[ok] * s, g["c"][ok], g["beta"][ok])
+        u = Units.trusted(n, 2 * R_top[ok] * s, 2 * R_bottom[ok] * s, g["c"][ok], g["beta"][ok])
         h0, phi0 = saddle_point(u)
         e = energy_bar(u, np.nan_to_num(h0), phi0) * g["c"][ok] / c_ref
         out[ok] = np.where(np.isnan(h0), np.nan, e)
     return out, g["c"], g["beta"], g["phi1"], g["phi2"]
 
 
-def _roots(fun, grid):
-    """All roots of ``fun`` on ``grid`` (sign changes between finite neighbours, polished)."""
-    v = fun(grid)
-    roots = []
-    for i in range(len(grid) - 1):
-        a, b = v[i], v[i + 1]
-        if not (np.isfinite(a) and np.isfinite(b)):
-            continue
-        if a == 0.0:
-            roots.append(grid[i])
-        elif a * b < 0:
-            roots.append(brentq(lambda x: float(fun(np.array([x]))[0]), grid[i], grid[i + 1], xtol=1e-300,
-                                rtol=4 * np.finfo(float).eps, maxiter=500))
-    return roots, v
+def _roots(fun, grids):
+    """All roots of ``fun`` on each grid of ``grids`` (one list per grid).
+
+    ``fun(x, k)`` evaluates branch ``k`` elementwise.  All grids are scanned in
+    one call; sign changes between finite neighbours are bracketed and all
+    brackets polished together by one vectorised Chandrupatla solve.
+    """
+    G = np.stack(grids)
+    k = np.broadcast_to(np.arange(len(grids))[:, None], G.shape)
+    V = fun(G, k)
+    a, b = V[:, :-1], V[:, 1:]
+    br = np.isfinite(a) & np.isfinite(b) & (a * b <= 0)
+    rows, cols = np.nonzero(br)
+    roots = [[] for _ in grids]
+    if rows.size:
+        x = bracketed_root(fun, G[rows, cols], G[rows, cols + 1], args=(rows,), vectorized=True)
+        for r, xv in zip(rows, x):
+            roots[r].append(float(xv))
+    return roots, V
 
 
 def _rings_from_PD(P, D):
@@ -96,14 +103,14 @@ def first_layer_branches(n, h1, h2, barrier):
         Smallest and largest barrier over the feasible set (for messages).
     """
     cn = np.cos(np.pi / n)
-    k = (h1 * h1 - h2 * h2) / (4.0 * cn)
+    kk = (h1 * h1 - h2 * h2) / (4.0 * cn)
     if not (1.0 > h1 > h2 >= 0.0):
         raise InfeasibleDesignError(f"layer 1: heights must satisfy c_1 = 1 > h1 > h2 >= 0 "
                                     f"(h1 = {h1:g}, h2 = {h2:g})")
-    P_min = k / cn                                       # phi1 = 0 (isosceles trapezoid)
+    P_min = kk / cn                                      # phi1 = 0 (isosceles trapezoid)
 
     def slack(P):                                        # D^2 as a function of P
-        phi1 = np.arccos(np.clip(k / P, -1.0, 1.0)) - np.pi / n
+        phi1 = np.arccos(np.clip(kk / P, -1.0, 1.0)) - np.pi / n
         return 1.0 - h1 * h1 - 4.0 * P * np.sin(0.5 * phi1) ** 2
 
     if slack(P_min) <= 0:
@@ -114,21 +121,22 @@ def first_layer_branches(n, h1, h2, barrier):
     P_max = brentq(slack, P_min, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps)
     t = np.linspace(0.0, 1.0, SCAN_POINTS)
     grid = P_min + (P_max - P_min) * (0.5 - 0.5 * np.cos(np.pi * t))     # dense at both ends
-    roots, seen = [], []
-    for sign in (1.0, -1.0):
-        def fun(P, sign=sign):
-            D = sign * np.sqrt(np.clip(slack(P), 0.0, None))
-            R1, R2 = _rings_from_PD(P, D)
-            return layer_barrier(n, R1, R2, h1, h2)[0] - barrier
-        r, v = _roots(fun, grid)
-        seen.append(v + barrier)
-        for P in r:
-            D = sign * np.sqrt(max(slack(P), 0.0))
+    signs = np.array([1.0, -1.0])
+
+    def fun(P, branch):
+        D = signs[branch] * np.sqrt(np.clip(slack(P), 0.0, None))
+        R1, R2 = _rings_from_PD(P, D)
+        return layer_barrier(n, R1, R2, h1, h2)[0] - barrier
+
+    found, V = _roots(fun, [grid, grid])
+    roots = []
+    for branch, Ps in enumerate(found):
+        for P in Ps:
+            D = signs[branch] * np.sqrt(max(slack(P), 0.0))
             R1, R2 = _rings_from_PD(P, D)
             if not any(abs(R1 - x) <= 1e-12 * R1 and abs(R2 - y) <= 1e-12 * R2 for x, y in roots):
                 roots.append((float(R1), float(R2)))
-    allv = np.concatenate(seen)
-    allv = allv[np.isfinite(allv)]
+    allv = V[np.isfinite(V)] + barrier
     return roots, (float(allv.min()), float(allv.max())) if allv.size else (np.nan, np.nan)
 
 
@@ -139,9 +147,9 @@ def next_layer_branches(n, R_bottom, h1, h2, barrier):
         raise InfeasibleDesignError(f"heights must satisfy h1 > h2 >= 0 (h1 = {h1:g}, h2 = {h2:g})")
     r_min = (h1 * h1 - h2 * h2) / (4.0 * R_bottom * cn * cn)
     grid = r_min * np.geomspace(1.0, TOP_RADIUS_SPAN, SCAN_POINTS)
-    roots, v = _roots(lambda r: layer_barrier(n, R_bottom, r, h1, h2)[0] - barrier, grid)
+    (roots,), v = _roots(lambda r, k: layer_barrier(n, R_bottom, r, h1, h2)[0] - barrier, [grid])
     v = v[np.isfinite(v)] + barrier
-    return [float(r) for r in roots], (float(v.min()), float(v.max())) if v.size else (np.nan, np.nan)
+    return roots, (float(v.min()), float(v.max())) if v.size else (np.nan, np.nan)
 
 
 def _branch_tessellation(n, rings, targets):

@@ -17,15 +17,12 @@ from ..errors import CkoError, SpecError
 from ..spec import load_spec
 from ..surface import TargetSurface
 from ..tessellation import Tessellation
+from .baseline import baseline_developable, baseline_energy, baseline_nondevelopable
 from .developable import solve_developable
 from .energy import solve_energy
 from .nondevelopable import solve_nondevelopable
 
-__all__ = ["DesignResult", "NotSupportedError", "solve"]
-
-
-class NotSupportedError(CkoError, NotImplementedError):
-    """The spec is valid but this version has no solver for it yet."""
+__all__ = ["DesignResult", "solve"]
 
 
 @dataclass
@@ -85,19 +82,14 @@ def solve(spec, method="auto") -> DesignResult:
         Invalid spec (names design and field).
     InfeasibleDesignError
         No design satisfies the spec (names layer and condition).
-    NotSupportedError
-        Valid spec of a kind this version cannot solve yet.
     """
     if method not in ("auto", "baseline"):
         raise SpecError(f"method must be 'auto' or 'baseline', got {method!r}")
     spec, base_dir = load_spec(spec)
     name = spec["name"]
-    if method != "auto":
-        raise NotSupportedError(f"design {name!r}: method {method!r} is not available in this version yet "
-                                "(the generic-optimiser baseline comes with the benchmark)")
     if spec["kind"] == "energy":
-        return _solve_energy(spec)
-    return _solve_surface(spec, base_dir)
+        return _solve_energy(spec, method)
+    return _solve_surface(spec, base_dir, method)
 
 
 def _named(name, fn, *args, **kw):
@@ -108,7 +100,7 @@ def _named(name, fn, *args, **kw):
         raise type(exc)(f"design {name!r}: {exc}") from None
 
 
-def _solve_surface(spec, base_dir):
+def _solve_surface(spec, base_dir, method="auto"):
     name = spec["name"]
     surface = TargetSurface.from_spec(spec["surface"], name=name, base_dir=base_dir)
     m, n = spec["layers"], spec["n"]
@@ -116,15 +108,21 @@ def _solve_surface(spec, base_dir):
     h2 = _heights(spec, m, "folded", 0.0)
     developable = spec["developable"]
     t0 = time.perf_counter()
-    if developable:
-        if spec.get("heights"):
-            raise SpecError(f"design {name!r}: field 'heights': developable designs solve for their heights "
-                            "(h2 = 0); leave heights out")
+    if developable and spec.get("heights"):
+        raise SpecError(f"design {name!r}: field 'heights': developable designs solve for their heights "
+                        "(h2 = 0); leave heights out")
+    if method == "baseline":
+        if developable:
+            t, res = _named(name, baseline_developable, surface, n, m)
+        else:
+            t, res = _named(name, baseline_nondevelopable, surface, n, m, h1=h1, h2=h2)
+        label, nbranch = f"baseline: SLSQP on the paper's formulation ({res.message})", 1
+    elif developable:
         t, branches = _named(name, solve_developable, surface, n, m)
-        method, nbranch = "shooting on the developability constant (3.9), exact", len(branches)
+        label, nbranch = "shooting on the developability constant (3.9), exact", len(branches)
     else:
         t = _named(name, solve_nondevelopable, surface, n, m, h1=h1, h2=h2)
-        method, nbranch = "closed form (3.2)-(3.7)", 1
+        label, nbranch = "closed form (3.2)-(3.7)", 1
     seconds = time.perf_counter() - t0
     checks = design_checks(t, surface, developable=developable)
     facet = facet_fit(t, surface)
@@ -132,14 +130,19 @@ def _solve_surface(spec, base_dir):
     if tol is not None:
         checks.append(Check("surface fit (max facet deviation, length units)", facet <= tol, facet, float(tol)))
     fit = {"max_ring_error": ring_fit(t, surface) * float(np.max(t.radii)), "max_facet_error": facet}
-    solver = {"method": method, "seconds": seconds, "residual": fit["max_ring_error"], "branches": nbranch}
+    solver = {"method": label, "seconds": seconds, "residual": fit["max_ring_error"], "branches": nbranch}
     return DesignResult(spec, t, checks, fit, solver)
 
 
-def _solve_energy(spec):
+def _solve_energy(spec, method="auto"):
     name, n, targets = spec["name"], spec["n"], spec["targets"]
     t0 = time.perf_counter()
-    chosen, branches = _named(name, solve_energy, n, targets)
+    if method == "baseline":
+        chosen, res = _named(name, baseline_energy, n, targets)
+        branches, label = [chosen], f"baseline: SLSQP on (4.2) ({res.message})"
+    else:
+        chosen, branches = _named(name, solve_energy, n, targets)
+        label = "reduction 3: scan + Brent over every branch"
     seconds = time.perf_counter() - t0
     checks = design_checks(chosen) + [energy_targets_met(chosen, targets)]
     records = []
@@ -147,7 +150,7 @@ def _solve_energy(spec):
         ok = all(c.passed for c in design_checks(b) + [energy_targets_met(b, targets)])
         records.append({"radii": [float(x) for x in b.radii], "c": [float(x) for x in b.c],
                         "valid": ok, "chosen": b is chosen})
-    solver = {"method": "reduction 3: scan + Brent over every branch", "seconds": seconds,
+    solver = {"method": label, "seconds": seconds,
               "residual": checks[-1].value, "branches": records,
               "rule": "least ring-radius variation (max R / min R), then smallest total c, "
                       "then first layer narrowing upward"}
