@@ -53,23 +53,32 @@ def layer_geometry(n, R_bottom, R_top, h1, h2):
 
 
 def feasibility(n, R_bottom, R_top, h1, h2, geom):
-    """First violated condition of each layer, or None: a list of str/None."""
-    cn = np.cos(np.pi / n)
-    out = []
-    for i in range(len(h1)):
-        if not h1[i] > h2[i] >= 0:
-            out.append(f"heights must satisfy h1 > h2 >= 0 (h1 = {h1[i]:.6g}, h2 = {h2[i]:.6g})")
-        elif geom["x"][i] > cn:
+    """First violated condition of each layer, or None: a list of str/None.
+
+    The conditions are evaluated for all layers at once; messages are only
+    formatted for the failing ones.
+    """
+    cn, sn = np.cos(np.pi / n), np.sin(np.pi / n)
+    bad_h = ~((h1 > h2) & (h2 >= 0))
+    bad_twist = geom["x"] > cn
+    bad_beta = ~(np.abs(geom["cosb"]) < 1.0)
+    ok_so_far = ~(bad_h | bad_twist | bad_beta)
+    bad_cell = np.zeros_like(bad_h)
+    if np.any(ok_so_far):
+        bad_cell[ok_so_far] = ~is_valid_unit(n, 2 * R_top[ok_so_far] * sn, 2 * R_bottom[ok_so_far] * sn,
+                                             geom["c"][ok_so_far], geom["beta"][ok_so_far])
+    out = [None] * len(h1)
+    for i in np.flatnonzero(bad_h | bad_twist | bad_beta | bad_cell):
+        if bad_h[i]:
+            out[i] = f"heights must satisfy h1 > h2 >= 0 (h1 = {h1[i]:.6g}, h2 = {h2[i]:.6g})"
+        elif bad_twist[i]:
             lim = 4.0 * R_bottom[i] * R_top[i] * cn * cn
-            out.append(f"h1^2 - h2^2 = {h1[i] ** 2 - h2[i] ** 2:.6g} exceeds 4 R_i R_(i+1) cos^2(pi/n) = {lim:.6g}: "
-                       f"the deployed twist phi1 would be negative (outside 0 <= phi <= phi_s, (2.6))")
-        elif not abs(geom["cosb"][i]) < 1.0:
-            out.append(f"no cell angle: cos(beta) = {geom['cosb'][i]:.6g} from (3.3) is outside (-1, 1)")
-        elif not is_valid_unit(n, R_top[i] * 2 * np.sin(np.pi / n), R_bottom[i] * 2 * np.sin(np.pi / n),
-                               geom["c"][i], geom["beta"][i]):
-            out.append("the cell would not be a convex quadrilateral")
+            out[i] = (f"h1^2 - h2^2 = {h1[i] ** 2 - h2[i] ** 2:.6g} exceeds 4 R_i R_(i+1) cos^2(pi/n) = {lim:.6g}: "
+                      f"the deployed twist phi1 would be negative (outside 0 <= phi <= phi_s, (2.6))")
+        elif bad_beta[i]:
+            out[i] = f"no cell angle: cos(beta) = {geom['cosb'][i]:.6g} from (3.3) is outside (-1, 1)"
         else:
-            out.append(None)
+            out[i] = "the cell would not be a convex quadrilateral"
     return out
 
 
