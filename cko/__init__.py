@@ -22,6 +22,7 @@ from .errors import InfeasibleDesignError, SpecError
 from .surface import TargetSurface
 from .tessellation import Tessellation
 from .design import DesignResult, solve
+from .compression import CompressionPath, compression_path, reduced_energy
 
 __version__ = "0.1.0"
 
@@ -75,4 +76,7 @@ __all__ = [
     "Tessellation",
     "DesignResult",
     "solve",
+    "CompressionPath",
+    "compression_path",
+    "reduced_energy",
 ]

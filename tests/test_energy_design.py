@@ -127,3 +127,27 @@ def test_cli_energy_design(tmp_path):
     assert d["kind"] == "energy" and [x["barrier"] for x in d["layers"]] == pytest.approx([1e-4, 5e-4], rel=1e-10)
     assert d["fit"] == {"max_ring_error": None, "max_facet_error": None}
     assert len(d["solver"]["branches"]) >= 2
+
+
+@pytest.mark.parametrize("n, targets", [
+    (10, [(0.6, 0.0, 1e-4), (0.4, 0.0, 5e-4)]),                     # figure 12a
+    (8, [(0.8, 0.0, 6e-4), (0.6, 0.0, 1e-3), (0.4, 0.0, 2e-3)]),     # figure 12b targets (n = 8, see above)
+])
+def test_figure12_compression_landscape_collapses_layers_by_barrier(n, targets):
+    from cko import compression_path, reduced_energy
+    t = solve(energy_spec(n, targets)).tessellation
+    p = compression_path(t)
+    m = len(targets)
+    barriers = [b for *_, b in targets]
+    assert p.order == list(np.argsort(barriers))                     # weakest layer first
+    assert len(p.stable_heights) == m + 1
+    h1, h2 = np.array([x[0] for x in targets]), np.array([x[1] for x in targets])
+    assert p.stable_heights[0] == pytest.approx(h1.sum()) and p.stable_heights[-1] == pytest.approx(h2.sum())
+    assert np.all(np.diff(p.stable_heights) < 0) and np.all(np.abs(p.stable_energies) < 1e-6)
+    # the first snap's energy peak is the first layer's barrier plus the others' small elastic energy
+    first = p.stage == p.order[0]
+    assert p.energy[first].max() == pytest.approx(barriers[p.order[0]], rel=0.02)
+    assert p.force[first].min() == pytest.approx(p.peak_forces[p.order[0]], rel=1e-12)
+    # the reduced energy is the minimum over the twist: never above the designed states' valley
+    E, _ = reduced_energy(t.units, t.h1[:, None] * np.ones((1, 3)))
+    assert np.all(E < 1e-10)
