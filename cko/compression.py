@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .energy import energy_bar, energy_gradient
+from .roots import golden_section_min
 from .tessellation import Tessellation
 
 __all__ = ["CompressionPath", "reduced_energy", "compression_path"]
@@ -44,16 +45,7 @@ def reduced_energy(units, h):
     step = units.phi_s[:, None] / (PHI_SCAN - 1)
     lo = np.clip(j - 1, 0, None) * step
     hi = np.clip(j + 1, None, PHI_SCAN - 1) * step
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f1, f2 = energy_bar(ex, h, x1), energy_bar(ex, h, x2)
-    for _ in range(60):
-        left = f1 < f2
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-        f1, f2 = energy_bar(ex, h, x1), energy_bar(ex, h, x2)
-    phi = 0.5 * (lo + hi)
+    phi = golden_section_min(lambda p: energy_bar(ex, h, p), lo, hi)
     return energy_bar(ex, h, phi), phi
 
 

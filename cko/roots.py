@@ -15,7 +15,7 @@ from scipy.optimize.elementwise import find_root
 
 from .tolerances import ROOT_XRTOL
 
-__all__ = ["bracketed_root", "balance_root_sq"]
+__all__ = ["bracketed_root", "balance_root_sq", "golden_section_min"]
 
 
 def bracketed_root(f, lo, hi, args=(), vectorized=False):
@@ -118,3 +118,22 @@ def balance_root_sq(A, B, K):
         idx = np.flatnonzero(active)
         active[idx[~still]] = False
     return x.reshape(shape), has_root.reshape(shape)
+
+
+def golden_section_min(fun, lo, hi, iters=60):
+    """Elementwise minimiser of unimodal ``fun`` on brackets ``[lo, hi]`` (golden section).
+
+    Each iteration shrinks every bracket by 0.618; 60 iterations reach the
+    rounding level of any bracket.  Returns the midpoints of the final brackets.
+    """
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = fun(x1), fun(x2)
+    for _ in range(iters):
+        left = f1 < f2
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        f1, f2 = fun(x1), fun(x2)
+    return 0.5 * (lo + hi)

@@ -17,7 +17,7 @@ from scipy.spatial import cKDTree
 
 from .errors import SpecError
 from .expr import compile_expression
-from .roots import bracketed_root
+from .roots import bracketed_root, golden_section_min
 
 __all__ = ["TargetSurface"]
 
@@ -135,18 +135,7 @@ class TargetSurface:
         lo = Z[np.clip(k - 1, 0, len(Z) - 1)]
         hi = Z[np.clip(k + 1, 0, len(Z) - 1)]
         d2 = lambda zz: (self.radius(zz) - P[:, 0]) ** 2 + (zz - P[:, 1]) ** 2  # noqa: E731
-        g = (np.sqrt(5.0) - 1.0) / 2.0
-        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-        f1, f2 = d2(x1), d2(x2)
-        for _ in range(80):
-            left = f1 < f2
-            hi = np.where(left, x2, hi)
-            lo = np.where(left, lo, x1)
-            x1n = hi - g * (hi - lo)
-            x2n = lo + g * (hi - lo)
-            x1, x2 = x1n, x2n
-            f1, f2 = d2(x1), d2(x2)
-        zz = 0.5 * (lo + hi)
+        zz = golden_section_min(d2, lo, hi, iters=80)
         return np.sqrt(d2(zz)).reshape(np.shape(rho))
 
 
