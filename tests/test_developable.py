@@ -93,3 +93,18 @@ def test_many_layers():
     r = solve(dev_spec("cone100", {"radius": "(18 - z)/2", "z": [0, 12]}, m=100))
     assert r.passed and r.tessellation.m == 100
     assert np.ptp(r.tessellation.units.alpha + r.tessellation.beta) <= 1e-12
+
+
+def test_one_layer_and_cylinders_are_developable_in_closed_form():
+    one = solve(dev_spec("one", {"radius": "(18 - z)/2", "z": [0, 3]}, m=1))
+    assert one.passed and one.tessellation.h1[0] == pytest.approx(3.0)
+    cyl = solve(dev_spec("cyl", {"radius": "5", "z": [0, 3]}, m=3))
+    assert cyl.passed and np.allclose(cyl.tessellation.h1, 1.0)
+    assert np.allclose(cyl.tessellation.units.alpha + cyl.tessellation.beta, np.pi)   # parallelograms
+    with pytest.raises(InfeasibleDesignError, match="layer 1: h1\\^2 - h2\\^2"):
+        solve(dev_spec("tall", {"radius": "(18 - z)/2", "z": [0, 12]}, m=1))
+
+
+def test_widening_surface():
+    r = solve(dev_spec("widen", {"radius": "3 + z/4", "z": [0, 12]}))
+    assert r.passed and np.all(np.diff(r.tessellation.radii) > 0)

@@ -19,7 +19,7 @@ from ..errors import InfeasibleDesignError
 from ..roots import bracketed_root
 from ..tessellation import Tessellation
 from ..unit import _cell_angles, flat_cell
-from .nondevelopable import layer_geometry
+from .nondevelopable import layer_geometry, solve_nondevelopable
 
 __all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_SCAN"]
 
@@ -125,6 +125,13 @@ def solve_developable(surface, n, m):
     if not surface.is_monotone():
         raise InfeasibleDesignError("the radius is not monotone in z: a developable CKO tessellation can only "
                                     "approximate surfaces whose radius is monotone (remark 3.2); use developable: false")
+    R_samples, _ = surface.samples()
+    if m == 1 or np.ptp(R_samples) <= 1e-12 * np.max(R_samples):
+        # One layer has no interior vertex; on a cylinder every layer is a
+        # parallelogram Kresling layer with alpha + beta = pi: (3.9) holds for
+        # any heights, and uniform ones are the natural (closed-form) choice.
+        t = solve_nondevelopable(surface, n, m, h1=None, h2=0.0)
+        return t, [t]
     # dense towards S = pi (thin layers, many of them) on both sides
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
     S = np.concatenate([np.pi - gap[::-1], np.pi + gap])
