@@ -76,18 +76,25 @@ def bistable_as_designed(t):
 
     Value: largest distance, in ``(h/c, phi)``, of a designed state to the
     nearest zero-energy state found (inf if a layer has not two of them).
+    Tolerance: ``DESIGN_RTOL`` plus the conditioning of the states
+    themselves, which carry an error ~ eps / sqrt(1 - lambda) as they merge
+    (thin layers have ``lambda`` near 1).
     """
     s = stable_states(t.units)
     zero = s.kind == KINDS.index("zero-energy")
-    worst = 0.0
+    om = np.maximum(np.abs(t.units.one_minus_lam), np.finfo(float).eps)
+    layer_tol = tol.DESIGN_RTOL + 256.0 * np.finfo(float).eps / np.sqrt(om)   # factor: margin over the observed error
+    worst, worst_tol, ok = 0.0, tol.DESIGN_RTOL, True
     for i in range(t.m):
         if int(np.sum(zero[i])) != 2 or int(s.count[i]) != 2:
-            worst = np.inf
+            worst, ok = np.inf, False
             break
         for h, p in ((t.h1[i], t.phi1[i]), (t.h2[i], t.phi2[i])):
-            d = np.hypot((s.h[i][zero[i]] - h) / t.c[i], s.phi[i][zero[i]] - p)
-            worst = max(worst, float(np.min(d)))
-    return Check("every layer bistable as designed (state mismatch)", worst <= tol.DESIGN_RTOL, worst, tol.DESIGN_RTOL)
+            d = float(np.min(np.hypot((s.h[i][zero[i]] - h) / t.c[i], s.phi[i][zero[i]] - p)))
+            ok &= d <= layer_tol[i]
+            if d > worst:
+                worst, worst_tol = d, float(layer_tol[i])
+    return Check("every layer bistable as designed (state mismatch)", ok, worst, worst_tol)
 
 
 def developability(t):

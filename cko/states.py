@@ -82,7 +82,13 @@ def zero_energy_states(units: Units):
     off = np.sqrt(units.ring_offset_sq)[..., None]
     c = units.c[..., None]
     h_sq = (c - off) * (c + off) - 4.0 * units.rR[..., None] * np.sin(0.5 * phi) ** 2
-    h_sq = np.where(np.abs(h_sq) <= tol.GEOMETRY_RTOL * units.length_scale_sq[..., None], 0.0, h_sq)
+    # h^2 = 0 to within its own rounding: the cancellation of the squared
+    # lengths, plus the error of phi_k propagated through dh^2/dphi = -2 r R sin(phi)
+    # (phi_k = phi0 -+ delta carries an error ~ eps / kappa as the states merge).
+    phi_err = 16.0 * np.finfo(float).eps / np.maximum(kappa, np.sqrt(np.finfo(float).eps))
+    hsq_tol = tol.GEOMETRY_RTOL * units.length_scale_sq[..., None] \
+        + 2.0 * units.rR[..., None] * np.abs(np.sin(phi)) * phi_err[..., None]
+    h_sq = np.where(np.abs(h_sq) <= hsq_tol, 0.0, h_sq)
     ok = in_domain[..., None] & (h_sq >= 0.0)
     ok[..., 1] &= ~merged
     with np.errstate(invalid="ignore"):

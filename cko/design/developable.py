@@ -26,7 +26,7 @@ __all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_S
 #: Trial angle sums scanned for sign changes of the shooting residual.
 S_SCAN = 256
 #: Heights scanned per layer and trial to bracket the first root of ``S_i(h) = S``.
-H_SCAN = 64
+H_SCAN = 48
 
 
 def angle_sum(n, surface, z0, R0, h):
@@ -43,6 +43,26 @@ def angle_sum(n, surface, z0, R0, h):
         ang = _cell_angles(flat_cell(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"]))
         ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1) & np.all(ang < np.pi, axis=-1) & (h > 0)
     return np.where(ok, ang[..., 1] + g["beta"], np.nan)
+
+
+def _first_height_approx(n, surface, z0, R0, S):
+    """As :func:`_first_height`, with the root linearly interpolated in its scan cell
+    (one call of :func:`angle_sum` per layer; for bracketing only)."""
+    span = surface.z2 - z0
+    t = np.linspace(0.0, 1.0, H_SCAN + 1)[1:] ** 2
+    H = span[:, None] * t[None, :]
+    V = angle_sum(n, surface, z0[:, None], R0[:, None], H) - S[:, None]
+    change = np.isfinite(V[:, :-1]) & np.isfinite(V[:, 1:]) & (V[:, :-1] * V[:, 1:] <= 0)
+    has = change.any(axis=1) & (span > 0)
+    out = np.full(S.shape, np.nan)
+    if np.any(has):
+        rows = np.nonzero(has)[0]
+        j = np.argmax(change[has], axis=1)
+        v0, v1 = V[rows, j], V[rows, j + 1]
+        w = np.where(v0 != v1, v0 / (v0 - v1), 0.5)
+        out[rows] = H[rows, j] + w * (H[rows, j + 1] - H[rows, j])
+    over = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
+    return out, np.where(over, V[:, -1], np.nan)
 
 
 def _first_height(n, surface, z0, R0, S):
@@ -68,9 +88,10 @@ def _first_height(n, surface, z0, R0, S):
     return out, np.where(over, V[:, -1], np.nan)
 
 
-def _march(n, surface, m, S):
+def _march(n, surface, m, S, approx=False):
     """Ring heights ``(len(S), m + 1)`` for trial sums ``S`` (last ring at z2), and the
     overshoot residual of the first layer that needs more height than is left."""
+    layer = _first_height_approx if approx else _first_height
     S = np.atleast_1d(np.asarray(S, float))
     z = np.full((S.size, m + 1), np.nan)
     z[:, 0] = surface.z1
@@ -79,14 +100,14 @@ def _march(n, surface, m, S):
         ok = np.isfinite(z[:, i])
         h = np.full(S.size, np.nan)
         if np.any(ok):
-            h[ok], o = _first_height(n, surface, z[ok, i], surface.radius(z[ok, i]), S[ok])
+            h[ok], o = layer(n, surface, z[ok, i], surface.radius(z[ok, i]), S[ok])
             over[ok] = np.where(np.isnan(over[ok]), o, over[ok])
         z[:, i + 1] = z[:, i] + h
     z[:, m] = np.where(np.isfinite(z[:, m - 1]) & (z[:, m - 1] < surface.z2), surface.z2, np.nan)
     return z, over
 
 
-def shooting_residual(n, surface, m, S):
+def shooting_residual(n, surface, m, S, approx=False):
     """``G(S) = S_m(z2 - z_m) - S`` (rad), vectorised over trial sums.
 
     Where an earlier layer already needs more height than is left, the
@@ -94,13 +115,57 @@ def shooting_residual(n, surface, m, S):
     layer's (positive) residual at the height left, so the residual keeps its
     sign across the edge of the feasible set.  NaN where infeasible otherwise.
     """
-    z, over = _march(n, surface, m, S)
+    z, over = _march(n, surface, m, S, approx=approx)
     last = np.isfinite(z[:, m])
     G = np.where(np.isfinite(over), over, np.nan)
     if np.any(last):
         G[last] = angle_sum(n, surface, z[last, m - 1], surface.radius(z[last, m - 1]),
                             z[last, m] - z[last, m - 1]) - np.atleast_1d(S)[last]
     return G
+
+
+def _system_residual(n, surface, m, U):
+    """Residuals of the developable system for unknowns ``U = (h_1..h_{m-1}, S)``, rows of ``U``.
+
+    ``r_i = S_i(h_i) - S`` for every layer, the last one with
+    ``h_m = z2 - z1 - sum(h_i)`` (3.6).
+    """
+    h = np.concatenate([U[:, :-1], (surface.z2 - surface.z1 - U[:, :-1].sum(axis=1))[:, None]], axis=1)
+    z = surface.z1 + np.concatenate([np.zeros((U.shape[0], 1)), np.cumsum(h, axis=1)], axis=1)
+    R = surface.radius(z)
+    return angle_sum(n, surface, z[:, :-1], R[:, :-1], h) - U[:, -1:]
+
+
+def _newton_polish(n, surface, m, h_start, S_start, S_lo, S_hi, iters=30):
+    """Newton on the full developable system from a bracketed starting point.
+
+    The Jacobian is by forward differences, all columns in one vectorised call.
+    Returns ``(h, S)`` or None when it does not converge to a point with the
+    same first-root structure inside the bracket ``[S_lo, S_hi]``.
+    """
+    U = np.concatenate([h_start[:-1], [S_start]])
+    for _ in range(iters):
+        eps = 1e-7 * np.maximum(np.abs(U), 1e-3)
+        batch = np.vstack([U, U + np.diag(eps)])
+        F = _system_residual(n, surface, m, batch)
+        if not np.all(np.isfinite(F)):
+            return None
+        r = F[0]
+        J = ((F[1:] - r) / eps[:, None]).T
+        try:
+            step = np.linalg.solve(J, -r)
+        except np.linalg.LinAlgError:
+            return None
+        U = U + step
+        if np.max(np.abs(step) / np.maximum(np.abs(U), 1e-12)) <= 1e-14:
+            break
+    r = _system_residual(n, surface, m, U[None, :])[0]
+    if not (np.all(np.isfinite(r)) and np.max(np.abs(r)) <= 1e-13 and S_lo <= U[-1] <= S_hi):
+        return None
+    h = np.concatenate([U[:-1], [surface.z2 - surface.z1 - U[:-1].sum()]])
+    if np.any(h <= 0):
+        return None
+    return h, U[-1]
 
 
 def solve_developable(surface, n, m):
@@ -135,17 +200,35 @@ def solve_developable(surface, n, m):
     # dense towards S = pi (thin layers, many of them) on both sides
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
     S = np.concatenate([np.pi - gap[::-1], np.pi + gap])
-    G = shooting_residual(n, surface, m, S)
+    G = shooting_residual(n, surface, m, S, approx=True)
     sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
     idx = np.nonzero(sign)[0]
+    if idx.size == 0:                       # the approximate scan may miss a narrow window: exact scan
+        G = shooting_residual(n, surface, m, S)
+        sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
+        idx = np.nonzero(sign)[0]
     if idx.size == 0:
         raise InfeasibleDesignError(f"no exact developable design with {m} layers of {n} cells was found "
                                     "(the least-squares fallback is not available in this version yet)")
-    roots = bracketed_root(lambda s: shooting_residual(n, surface, m, s), S[idx], S[idx + 1])
     branches = []
-    for s_root in roots:
-        z = _march(n, surface, m, np.array([s_root]))[0][0]
-        h1 = np.diff(z)
+    for k in idx:
+        lo, hi = S[k], S[k + 1]
+        w = G[k] / (G[k] - G[k + 1]) if np.isfinite(G[k + 1]) and G[k] != G[k + 1] else 0.5
+        polished = None
+        for s0 in (lo + w * (hi - lo), lo, hi):            # interpolated start first, then the bracket ends
+            z0 = _march(n, surface, m, np.array([s0]), approx=True)[0][0]
+            if np.all(np.isfinite(z0)):
+                polished = _newton_polish(n, surface, m, np.diff(z0), s0, lo, hi)
+            if polished is not None:
+                break
+        if polished is None:                # fall back to the exact bracketed shooting
+            s_root = bracketed_root(lambda x: shooting_residual(n, surface, m, x), np.array([lo]), np.array([hi]))[0]
+            z = _march(n, surface, m, np.array([s_root]))[0][0]
+            h1 = np.diff(z)
+        else:
+            h1, _ = polished
+            z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
+            z[-1] = surface.z2
         R = surface.radius(z)
         g = layer_geometry(n, R[:-1], R[1:], h1, np.zeros(m))
         branches.append(Tessellation(n=n, b=2 * R * np.sin(np.pi / n), c=g["c"], beta=g["beta"], h1=h1,
