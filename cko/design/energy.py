@@ -72,7 +72,7 @@ def _roots(fun, grids):
 
     ``fun(x, k)`` evaluates branch ``k`` elementwise.  All grids are scanned in
     one call; sign changes between finite neighbours are bracketed and all
-    brackets polished together by one vectorised Chandrupatla solve.
+    brackets polished together (:func:`_polish`).
     """
     G = np.stack(grids)
     k = np.broadcast_to(np.arange(len(grids))[:, None], G.shape)
@@ -82,10 +82,35 @@ def _roots(fun, grids):
     rows, cols = np.nonzero(br)
     roots = [[] for _ in grids]
     if rows.size:
-        x = bracketed_root(fun, G[rows, cols], G[rows, cols + 1], args=(rows,), vectorized=True)
+        x = _polish(fun, G[rows, cols], G[rows, cols + 1], a[rows, cols], b[rows, cols], rows)
         for r, xv in zip(rows, x):
             roots[r].append(float(xv))
     return roots, V
+
+
+def _polish(fun, lo, hi, flo, fhi, branch, iters=8):
+    """Roots in the brackets ``[lo, hi]``: Newton from the secant point, with the
+    derivative by a forward difference evaluated in the same vectorised call;
+    any root that leaves its bracket or does not settle is redone by the
+    bracketed solver."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x = np.where(flo != fhi, lo + (hi - lo) * flo / (flo - fhi), 0.5 * (lo + hi))
+    done = np.zeros(x.shape, dtype=bool)
+    k = x.size
+    for _ in range(iters):
+        dx = 1e-7 * np.abs(x)
+        v = fun(np.concatenate([x, x + dx]), np.concatenate([branch, branch]))
+        f, fp = v[:k], (v[k:] - v[:k]) / dx
+        with np.errstate(invalid="ignore", divide="ignore"):
+            step = np.where(done, 0.0, -f / fp)
+        x = x + step
+        done |= np.abs(step) <= 1e-13 * np.abs(x)          # the barrier itself is good to ~1e-15
+        if done.all():
+            break
+    bad = ~done | ~np.isfinite(x) | (x < lo) | (x > hi)
+    if np.any(bad):
+        x[bad] = bracketed_root(fun, lo[bad], hi[bad], args=(branch[bad],), vectorized=True)
+    return x
 
 
 def _rings_from_PD(P, D):
