@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import InvalidUnitError
 
-__all__ = ["Units", "valley_length", "ring_radius", "flat_cell", "is_valid_unit"]
+__all__ = ["Units", "valley_length", "ring_radius", "flat_cell", "is_valid_unit", "alpha_and_convexity"]
 
 
 def valley_length(b, c, beta):
@@ -98,6 +98,34 @@ def _cell_angles(vertices):
     dot = np.sum(nxt * prev, axis=-1)
     ang = np.arctan2(cross, dot)
     return np.where(ang < 0, ang + 2.0 * np.pi, ang)
+
+
+def alpha_and_convexity(a, b, c, beta):
+    """Interior angle ``alpha`` of the flat cell at ``B2`` (3.10) and whether the cell is convex.
+
+    Closed form on the cell's two triangles, with ``atan2`` throughout (no
+    ``acos`` near 0 or pi): ``alpha = atan2(c sin(beta), b - c cos(beta)) +
+    atan2(4 area(A1 B2 A2), c^2 + d^2 - a^2)``.  Cheaper than building the
+    vertices (:func:`flat_cell`), which the angle-sum scans of the
+    developable solver call thousands of times.
+
+    Returns
+    -------
+    alpha : ndarray
+        Radians; NaN where the cell does not exist.
+    convex : ndarray of bool
+    """
+    a, b, c, beta = np.broadcast_arrays(*(np.asarray(x, float) for x in (a, b, c, beta)))
+    d = valley_length(b, c, beta)
+    with np.errstate(invalid="ignore"):
+        area4 = np.sqrt((d + c + a) * (c + a - d) * (d - c + a) * (d + c - a))   # 4 x area of A1 B2 A2
+        g1 = np.arctan2(c * np.sin(beta), b - c * np.cos(beta))                 # angle B1 B2 A1
+        g2 = np.arctan2(area4, c * c + d * d - a * a)                           # angle A1 B2 A2
+        d2 = np.arctan2(area4, d * d + a * a - c * c)                           # angle B2 A1 A2
+        alpha = g1 + g2
+        at_a1 = (np.pi - beta - g1) + d2
+        convex = (alpha < np.pi) & (at_a1 < np.pi) & (area4 > 0) & (beta > 0) & (beta < np.pi)
+    return alpha, convex
 
 
 def is_valid_unit(n, a, b, c, beta):

@@ -70,3 +70,15 @@ def test_is_valid_unit_agrees_with_construction_on_a_grid():
     for ci, bi in zip(c[~mask][::97], beta[~mask][::97]):
         with pytest.raises(InvalidUnitError):
             Units(6, 1.0, 2.0, ci, bi)
+
+
+def test_closed_form_alpha_equals_the_vertex_construction():
+    rng = np.random.default_rng(5)
+    a, c = rng.uniform(0.2, 3, 20000), rng.uniform(0.2, 3, 20000)
+    beta = rng.uniform(0.01, np.pi - 0.01, 20000)
+    from cko.unit import alpha_and_convexity
+    alpha, convex = alpha_and_convexity(a, 1.0, c, beta)
+    valid = is_valid_unit(6, a, 1.0, c, beta)
+    assert np.array_equal(convex, valid)
+    u = Units(6, a[valid], 1.0, c[valid], beta[valid])
+    assert_allclose(alpha[valid], u.alpha, rtol=0, atol=1e-13)

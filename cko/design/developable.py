@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import InfeasibleDesignError
 from ..roots import bracketed_root
 from ..tessellation import Tessellation
-from ..unit import _cell_angles, flat_cell
+from ..unit import alpha_and_convexity
 from .nondevelopable import layer_geometry, solve_nondevelopable
 
 __all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_SCAN"]
@@ -39,10 +39,10 @@ def angle_sum(n, surface, z0, R0, h):
     R1 = surface.radius(z0 + h)
     g = layer_geometry(n, R0, R1, h, np.zeros_like(h))
     s = np.sin(np.pi / n)
+    alpha, convex = alpha_and_convexity(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"])
     with np.errstate(invalid="ignore"):
-        ang = _cell_angles(flat_cell(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"]))
-        ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1) & np.all(ang < np.pi, axis=-1) & (h > 0)
-    return np.where(ok, ang[..., 1] + g["beta"], np.nan)
+        ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1) & convex & (h > 0)
+    return np.where(ok, alpha + g["beta"], np.nan)
 
 
 def _first_height_approx(n, surface, z0, R0, S):
