@@ -108,3 +108,62 @@ def test_one_layer_and_cylinders_are_developable_in_closed_form():
 def test_widening_surface():
     r = solve(dev_spec("widen", {"radius": "3 + z/4", "z": [0, 12]}))
     assert r.passed and np.all(np.diff(r.tessellation.radii) > 0)
+
+
+def test_without_an_exact_design_the_least_squares_design_is_returned():
+    # 6 layers cannot follow this steep-then-flat generator exactly (the shooting finds no root)
+    spec = dev_spec("steep", {"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})
+    r = solve(spec)
+    t = r.tessellation
+    assert "least squares" in r.solver["method"] and r.solver["branches"] == 0
+    # developability and (3.2)-(3.6) exact
+    assert np.ptp(t.units.alpha + t.beta) <= 1e-12
+    assert t.h1.sum() == pytest.approx(12.0, rel=1e-12)
+    # the error is reported, bounded, and the ring-fit check says it is not exact
+    err = r.fit["max_ring_error"]
+    assert 0 < err < 0.25 * np.max(t.radii)
+    fit = [c for c in r.checks if c.name.startswith("surface fit")][0]
+    assert not fit.passed and fit.value == pytest.approx(err / np.max(t.radii))
+
+
+def test_least_squares_design_is_a_local_minimum():
+    from cko.design.developable import _rings_from_parameters
+    from cko.surface import TargetSurface
+    surf = TargetSurface.from_spec({"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})
+    t = solve(dev_spec("steep", {"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})).tessellation
+    p = np.concatenate([[t.radii[0], float(t.units.alpha[0] + t.beta[0])], t.h1[:-1]])
+
+    def cost(q):
+        R, h = _rings_from_parameters(10, surf, 6, q)
+        if R is None:
+            return np.inf                          # outside the feasible set (no valid cells)
+        z = np.concatenate([[0.0], np.cumsum(h)])
+        return float(np.sum(surf.distance(R, z, refine=True) ** 2))
+
+    base = cost(p)
+    rng = np.random.default_rng(0)
+    feasible = 0
+    for _ in range(12):
+        q = p + 1e-4 * rng.standard_normal(p.size) * np.abs(p)
+        c = cost(q)
+        feasible += np.isfinite(c)
+        assert c >= base * (1 - 1e-6)
+    assert feasible >= 4
+
+
+def test_least_squares_solver_recovers_an_exact_design():
+    from cko.design.developable import least_squares_developable
+    from cko.surface import TargetSurface
+    surf = TargetSurface.from_spec({"radius": "(18 - z)/2", "z": [0, 12]})
+    t = least_squares_developable(surf, 10, 6)
+    exact = solve(dev_spec("cone", {"radius": "(18 - z)/2", "z": [0, 12]})).tessellation
+    assert np.allclose(t.radii, exact.radii, rtol=1e-7) and np.allclose(t.h1, exact.h1, rtol=1e-7)
+
+
+def test_cli_least_squares_design_exits_3(tmp_path):
+    import subprocess
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(dev_spec("steep", {"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})))
+    p = subprocess.run(["cko", "design", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 3 and "surface fit" in p.stderr
+    assert (tmp_path / "o" / "design.json").exists()

@@ -168,6 +168,94 @@ def _newton_polish(n, surface, m, h_start, S_start, S_lo, S_hi, iters=30):
     return h, U[-1]
 
 
+def _top_radius(n, R0, h, S, span_hint):
+    """``R_{i+1}`` with ``S_i = S`` for a layer of bottom radius ``R0`` and height ``h``.
+
+    Scans the top radius over ``(0.02, 50) R0`` (log-spaced) for the sign change
+    of ``alpha + beta - S`` closest to ``R0`` and polishes it; NaN if none.
+    """
+    s = np.sin(np.pi / n)
+    grid = R0 * np.geomspace(0.02, 50.0, 400)
+
+    def f(R1):
+        g = layer_geometry(n, np.full_like(R1, R0), R1, np.full_like(R1, h), np.zeros_like(R1))
+        alpha, convex = alpha_and_convexity(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"])
+        ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1) & convex
+        return np.where(ok, alpha + g["beta"] - S, np.nan)
+
+    v = f(grid)
+    br = np.nonzero(np.isfinite(v[:-1]) & np.isfinite(v[1:]) & (v[:-1] * v[1:] <= 0))[0]
+    if br.size == 0:
+        return np.nan
+    j = br[np.argmin(np.abs(np.log(grid[br] / R0)))]
+    return float(bracketed_root(f, np.array([grid[j]]), np.array([grid[j + 1]]))[0])
+
+
+def _rings_from_parameters(n, surface, m, p):
+    """Rings of the developable tessellation with ``R_1 = p[0]``, ``S = p[1]``,
+    ``h_1..h_{m-1} = p[2:]`` and ``h_m`` closing the height: (3.2)-(3.6) and
+    (3.9) hold exactly by construction."""
+    span = surface.z2 - surface.z1
+    h = np.concatenate([p[2:], [span - np.sum(p[2:])]])
+    if np.any(h <= 0):
+        return None, None
+    R = [p[0]]
+    for i in range(m):
+        r = _top_radius(n, R[-1], h[i], p[1], span)
+        if not np.isfinite(r):
+            return None, None
+        R.append(r)
+    return np.array(R), h
+
+
+def least_squares_developable(surface, n, m):
+    """Best developable design when no exact one exists.
+
+    Developability (3.9) and (3.2)-(3.6) hold exactly by construction
+    (:func:`_rings_from_parameters`); the free parameters ``(R_1, S,
+    h_1..h_{m-1})`` minimise the sum of squared distances of the rings to the
+    generator, measured along the generator's normal (geometric, independent
+    of how the surface is written).  scipy ``least_squares`` (trust region),
+    started from the non-developable design with uniform heights.
+
+    Returns
+    -------
+    Tessellation
+
+    Raises
+    ------
+    InfeasibleDesignError
+        If no feasible developable tessellation is found near the start.
+    """
+    from scipy.optimize import least_squares
+
+    start = solve_nondevelopable(surface, n, m)
+    S0 = float(np.mean(start.units.alpha + start.beta))
+    p0 = np.concatenate([[start.radii[0], S0], start.h1[:-1]])
+    scale = float(np.max(start.radii))
+    dz = 1e-6 * (surface.z2 - surface.z1)
+
+    def residual(p):
+        R, h = _rings_from_parameters(n, surface, m, p)
+        if R is None:
+            return np.full(m + 1, 1e3)
+        z = surface.z1 + np.concatenate([[0.0], np.cumsum(h)])
+        zc = np.clip(z, surface.z1, surface.z2)
+        slope = (surface.radius(np.minimum(zc + dz, surface.z2)) - surface.radius(np.maximum(zc - dz, surface.z1))) \
+            / (np.minimum(zc + dz, surface.z2) - np.maximum(zc - dz, surface.z1))
+        return (R - surface.radius(zc)) / np.sqrt(1.0 + slope ** 2) / scale
+
+    res = least_squares(residual, p0, method="trf", x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        max_nfev=400)
+    R, h = _rings_from_parameters(n, surface, m, res.x)
+    if R is None:
+        raise InfeasibleDesignError(f"no developable design with {m} layers of {n} cells was found, exact or "
+                                    "least-squares")
+    g = layer_geometry(n, R[:-1], R[1:], h, np.zeros(m))
+    return Tessellation(n=n, b=2 * R * np.sin(np.pi / n), c=g["c"], beta=g["beta"], h1=h, phi1=g["phi1"],
+                        h2=np.zeros(m), phi2=g["phi2"], z0=surface.z1)
+
+
 def solve_developable(surface, n, m):
     """Every exact developable tessellation of ``m`` layers on ``surface``, and the chosen one.
 
@@ -175,12 +263,15 @@ def solve_developable(surface, n, m):
     -------
     chosen : Tessellation
     branches : list of Tessellation
+    exact : bool
+        False when no exact design exists and ``chosen`` is the constrained
+        least-squares design of :func:`least_squares_developable`.
 
     Raises
     ------
     InfeasibleDesignError
-        For a radius that is not monotone (remark 3.2), or when no exact
-        developable design exists on the scanned branches.
+        For a radius that is not monotone (remark 3.2), or when not even a
+        least-squares developable design is found.
 
     Notes
     -----
@@ -196,7 +287,7 @@ def solve_developable(surface, n, m):
         # parallelogram Kresling layer with alpha + beta = pi: (3.9) holds for
         # any heights, and uniform ones are the natural (closed-form) choice.
         t = solve_nondevelopable(surface, n, m, h1=None, h2=0.0)
-        return t, [t]
+        return t, [t], True
     # dense towards S = pi (thin layers, many of them) on both sides
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
     S = np.concatenate([np.pi - gap[::-1], np.pi + gap])
@@ -208,8 +299,8 @@ def solve_developable(surface, n, m):
         sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
         idx = np.nonzero(sign)[0]
     if idx.size == 0:
-        raise InfeasibleDesignError(f"no exact developable design with {m} layers of {n} cells was found "
-                                    "(the least-squares fallback is not available in this version yet)")
+        t = least_squares_developable(surface, n, m)
+        return t, [t], False
     branches = []
     for k in idx:
         lo, hi = S[k], S[k + 1]
@@ -234,4 +325,4 @@ def solve_developable(surface, n, m):
         branches.append(Tessellation(n=n, b=2 * R * np.sin(np.pi / n), c=g["c"], beta=g["beta"], h1=h1,
                                      phi1=g["phi1"], h2=np.zeros(m), phi2=g["phi2"], z0=surface.z1))
     chosen = min(branches, key=lambda t: float(np.max(t.h1) / np.min(t.h1)))
-    return chosen, branches
+    return chosen, branches, True

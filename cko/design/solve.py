@@ -118,8 +118,11 @@ def _solve_surface(spec, base_dir, method="auto"):
             t, res = _named(name, baseline_nondevelopable, surface, n, m, h1=h1, h2=h2)
         label, nbranch = f"baseline: SLSQP on the paper's formulation ({res.message})", 1
     elif developable:
-        t, branches = _named(name, solve_developable, surface, n, m)
-        label, nbranch = "shooting on the developability constant (3.9), exact", len(branches)
+        t, branches, exact = _named(name, solve_developable, surface, n, m)
+        label = ("shooting on the developability constant (3.9), exact" if exact else
+                 "no exact developable design: constrained least squares ((3.2)-(3.6), (3.9) exact; "
+                 "ring distance to the generator minimised)")
+        nbranch = len(branches) if exact else 0
     else:
         t = _named(name, solve_nondevelopable, surface, n, m, h1=h1, h2=h2)
         label, nbranch = "closed form (3.2)-(3.7)", 1
