@@ -17,9 +17,8 @@ import numpy as np
 
 from ..errors import InfeasibleDesignError
 from ..roots import bracketed_root
-from ..tessellation import Tessellation
 from ..unit import alpha_and_convexity
-from .nondevelopable import layer_geometry, solve_nondevelopable
+from .nondevelopable import layer_geometry, solve_nondevelopable, tessellation_from_rings
 
 __all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_SCAN"]
 
@@ -45,9 +44,16 @@ def angle_sum(n, surface, z0, R0, h):
     return np.where(ok, alpha + g["beta"], np.nan)
 
 
-def _first_height_approx(n, surface, z0, R0, S):
-    """As :func:`_first_height`, with the root linearly interpolated in its scan cell
-    (one call of :func:`angle_sum` per layer; for bracketing only)."""
+def _first_height(n, surface, z0, R0, S, approx=False):
+    """First ``h`` in ``(0, z2 - z0]`` with ``S_i(h) = S``, elementwise.
+
+    The heights are scanned (dense near ``h = 0``, where ``S_i`` varies
+    fastest); the first sign change is polished by the bracketed solver, or,
+    with ``approx=True`` (bracketing scans only), linearly interpolated in its
+    cell.  Returns ``(h, overshoot)``: ``h`` is NaN where there is no root;
+    ``overshoot`` is ``S_i(z2 - z0) - S`` where the layer would need to be
+    taller than the height left (``S_i > S`` all the way up), NaN elsewhere.
+    """
     span = surface.z2 - z0
     t = np.linspace(0.0, 1.0, H_SCAN + 1)[1:] ** 2
     H = span[:, None] * t[None, :]
@@ -58,32 +64,13 @@ def _first_height_approx(n, surface, z0, R0, S):
     if np.any(has):
         rows = np.nonzero(has)[0]
         j = np.argmax(change[has], axis=1)
-        v0, v1 = V[rows, j], V[rows, j + 1]
-        w = np.where(v0 != v1, v0 / (v0 - v1), 0.5)
-        out[rows] = H[rows, j] + w * (H[rows, j + 1] - H[rows, j])
-    over = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
-    return out, np.where(over, V[:, -1], np.nan)
-
-
-def _first_height(n, surface, z0, R0, S):
-    """First ``h`` in ``(0, z2 - z0]`` with ``S_i(h) = S``, elementwise.
-
-    Returns ``(h, overshoot)``: ``h`` is NaN where there is no root;
-    ``overshoot`` is ``S_i(z2 - z0) - S`` where the layer would need to be
-    taller than the height left (``S_i > S`` all the way up), NaN elsewhere.
-    """
-    span = surface.z2 - z0
-    t = np.linspace(0.0, 1.0, H_SCAN + 1)[1:] ** 2          # dense near h = 0, where S_i varies fastest
-    H = span[:, None] * t[None, :]
-    V = angle_sum(n, surface, z0[:, None], R0[:, None], H) - S[:, None]
-    change = np.isfinite(V[:, :-1]) & np.isfinite(V[:, 1:]) & (V[:, :-1] * V[:, 1:] <= 0)
-    has = change.any(axis=1) & (span > 0)
-    out = np.full(S.shape, np.nan)
-    if np.any(has):
-        j = np.argmax(change[has], axis=1)
-        rows = np.nonzero(has)[0]
-        f = lambda h, z, R, s: angle_sum(n, surface, z, R, h) - s  # noqa: E731
-        out[rows] = bracketed_root(f, H[rows, j], H[rows, j + 1], args=(z0[rows], R0[rows], S[rows]))
+        if approx:
+            v0, v1 = V[rows, j], V[rows, j + 1]
+            w = np.where(v0 != v1, v0 / (v0 - v1), 0.5)
+            out[rows] = H[rows, j] + w * (H[rows, j + 1] - H[rows, j])
+        else:
+            f = lambda h, z, R, s: angle_sum(n, surface, z, R, h) - s  # noqa: E731
+            out[rows] = bracketed_root(f, H[rows, j], H[rows, j + 1], args=(z0[rows], R0[rows], S[rows]))
     over = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
     return out, np.where(over, V[:, -1], np.nan)
 
@@ -91,7 +78,6 @@ def _first_height(n, surface, z0, R0, S):
 def _march(n, surface, m, S, approx=False):
     """Ring heights ``(len(S), m + 1)`` for trial sums ``S`` (last ring at z2), and the
     overshoot residual of the first layer that needs more height than is left."""
-    layer = _first_height_approx if approx else _first_height
     S = np.atleast_1d(np.asarray(S, float))
     z = np.full((S.size, m + 1), np.nan)
     z[:, 0] = surface.z1
@@ -100,7 +86,7 @@ def _march(n, surface, m, S, approx=False):
         ok = np.isfinite(z[:, i])
         h = np.full(S.size, np.nan)
         if np.any(ok):
-            h[ok], o = layer(n, surface, z[ok, i], surface.radius(z[ok, i]), S[ok])
+            h[ok], o = _first_height(n, surface, z[ok, i], surface.radius(z[ok, i]), S[ok], approx=approx)
             over[ok] = np.where(np.isnan(over[ok]), o, over[ok])
         z[:, i + 1] = z[:, i] + h
     z[:, m] = np.where(np.isfinite(z[:, m - 1]) & (z[:, m - 1] < surface.z2), surface.z2, np.nan)
@@ -251,9 +237,7 @@ def least_squares_developable(surface, n, m):
     if R is None:
         raise InfeasibleDesignError(f"no developable design with {m} layers of {n} cells was found, exact or "
                                     "least-squares")
-    g = layer_geometry(n, R[:-1], R[1:], h, np.zeros(m))
-    return Tessellation(n=n, b=2 * R * np.sin(np.pi / n), c=g["c"], beta=g["beta"], h1=h, phi1=g["phi1"],
-                        h2=np.zeros(m), phi2=g["phi2"], z0=surface.z1)
+    return tessellation_from_rings(n, R, h, np.zeros(m), surface.z1)
 
 
 def solve_developable(surface, n, m):
@@ -320,9 +304,6 @@ def solve_developable(surface, n, m):
             h1, _ = polished
             z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
             z[-1] = surface.z2
-        R = surface.radius(z)
-        g = layer_geometry(n, R[:-1], R[1:], h1, np.zeros(m))
-        branches.append(Tessellation(n=n, b=2 * R * np.sin(np.pi / n), c=g["c"], beta=g["beta"], h1=h1,
-                                     phi1=g["phi1"], h2=np.zeros(m), phi2=g["phi2"], z0=surface.z1))
+        branches.append(tessellation_from_rings(n, surface.radius(z), h1, np.zeros(m), surface.z1))
     chosen = min(branches, key=lambda t: float(np.max(t.h1) / np.min(t.h1)))
     return chosen, branches, True

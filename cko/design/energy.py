@@ -21,7 +21,6 @@ polished by Brent's method: all branches are found, none depends on a guess.
 
 from __future__ import annotations
 
-import itertools
 
 import numpy as np
 from scipy.optimize import brentq
@@ -31,9 +30,8 @@ from ..roots import bracketed_root
 from ..energy import energy_bar
 from ..errors import InfeasibleDesignError
 from ..states import saddle_point
-from ..tessellation import Tessellation
 from ..unit import Units, is_valid_unit
-from .nondevelopable import layer_geometry
+from .nondevelopable import layer_geometry, tessellation_from_rings
 
 __all__ = ["layer_barrier", "first_layer_branches", "next_layer_branches", "solve_energy", "SCAN_POINTS",
            "TOP_RADIUS_SPAN", "MAX_BRANCHES"]
@@ -178,12 +176,9 @@ def next_layer_branches(n, R_bottom, h1, h2, barrier):
 
 
 def _branch_tessellation(n, rings, targets):
-    R = np.asarray(rings)
     h1 = np.array([t["h1"] for t in targets])
     h2 = np.array([t["h2"] for t in targets])
-    g = layer_geometry(n, R[:-1], R[1:], h1, h2)
-    b = 2.0 * R * np.sin(np.pi / n)
-    return Tessellation(n=n, b=b, c=g["c"], beta=g["beta"], h1=h1, phi1=g["phi1"], h2=h2, phi2=g["phi2"])
+    return tessellation_from_rings(n, np.asarray(rings), h1, h2)
 
 
 def solve_energy(n, targets):

@@ -19,7 +19,7 @@ from ..errors import InfeasibleDesignError
 from ..tessellation import Tessellation
 from ..unit import is_valid_unit
 
-__all__ = ["solve_nondevelopable", "layer_geometry"]
+__all__ = ["solve_nondevelopable", "layer_geometry", "tessellation_from_rings"]
 
 
 def layer_geometry(n, R_bottom, R_top, h1, h2):
@@ -50,6 +50,13 @@ def layer_geometry(n, R_bottom, R_top, h1, h2):
         beta = np.arccos(np.clip(cosb, -1.0, 1.0))
     phi2 = np.pi - 2.0 * np.pi / n - phi1
     return {"x": x, "c": c, "beta": beta, "phi1": phi1, "phi2": phi2, "cosb": cosb}
+
+
+def tessellation_from_rings(n, R, h1, h2, z0=0.0):
+    """The tessellation with ring radii ``R`` (``m + 1``) and designed heights (reduction 1)."""
+    g = layer_geometry(n, R[:-1], R[1:], h1, h2)
+    return Tessellation(n=n, b=2.0 * R * np.sin(np.pi / n), c=g["c"], beta=g["beta"], h1=h1, phi1=g["phi1"],
+                        h2=h2, phi2=g["phi2"], z0=z0)
 
 
 def feasibility(n, R_bottom, R_top, h1, h2, geom):
@@ -116,6 +123,4 @@ def solve_nondevelopable(surface, n, m, h1=None, h2=0.0):
     for i, why in enumerate(feasibility(n, R[:-1], R[1:], h1, h2, geom)):
         if why:
             raise InfeasibleDesignError(f"layer {i + 1}: {why}")
-    b = 2.0 * R * np.sin(np.pi / n)
-    return Tessellation(n=n, b=b, c=geom["c"], beta=geom["beta"], h1=h1, phi1=geom["phi1"],
-                        h2=h2, phi2=geom["phi2"], z0=surface.z1)
+    return tessellation_from_rings(n, R, h1, h2, surface.z1)

@@ -86,7 +86,6 @@ def solve(spec, method="auto") -> DesignResult:
     if method not in ("auto", "baseline"):
         raise SpecError(f"method must be 'auto' or 'baseline', got {method!r}")
     spec, base_dir = load_spec(spec)
-    name = spec["name"]
     if spec["kind"] == "energy":
         return _solve_energy(spec, method)
     return _solve_surface(spec, base_dir, method)
