@@ -16,7 +16,7 @@ from .states import KINDS, stable_states
 from .unit import is_valid_unit
 
 __all__ = ["Check", "layer_compatibility", "convex_cells", "no_locking", "bistable_as_designed",
-           "developability", "ring_fit", "facet_fit", "energy_targets_met", "design_checks"]
+           "developability", "ring_fit", "facet_fit", "energy_targets_met", "design_checks", "surface_checks"]
 
 
 @dataclass(frozen=True)
@@ -154,12 +154,24 @@ def energy_targets_met(t, targets):
                  float(worst), tol.DESIGN_RTOL)
 
 
-def design_checks(t, surface=None, *, developable=False):
-    """All checks of a tessellation, in a fixed order."""
+def design_checks(t, *, developable=False):
+    """The checks every tessellation gets, in a fixed order."""
     checks = [layer_compatibility(t), convex_cells(t), no_locking(t), bistable_as_designed(t)]
     if developable:
         checks.append(developability(t))
-    if surface is not None:
-        e = ring_fit(t, surface)
-        checks.append(Check("surface fit (max ring distance / max radius)", e <= tol.DESIGN_RTOL, e, tol.DESIGN_RTOL))
     return checks
+
+
+def surface_checks(t, surface, facet_tolerance=None):
+    """Fit of a surface design: checks and the ``fit`` record, each distance computed once.
+
+    Returns ``(checks, fit)`` with ``fit = {"max_ring_error", "max_facet_error"}``
+    in length units.
+    """
+    ring = ring_fit(t, surface)
+    facet = facet_fit(t, surface)
+    checks = [Check("surface fit (max ring distance / max radius)", ring <= tol.DESIGN_RTOL, ring, tol.DESIGN_RTOL)]
+    if facet_tolerance is not None:
+        checks.append(Check("surface fit (max facet deviation, length units)", facet <= facet_tolerance, facet,
+                            float(facet_tolerance)))
+    return checks, {"max_ring_error": ring * float(np.max(t.radii)), "max_facet_error": facet}

@@ -135,8 +135,10 @@ def test_cli_energy_design(tmp_path):
 ])
 def test_figure12_compression_landscape_collapses_layers_by_barrier(n, targets):
     from cko import compression_path, reduced_energy
-    t = solve(energy_spec(n, targets)).tessellation
+    r = solve(energy_spec(n, targets))
+    t = r.tessellation
     p = compression_path(t)
+    assert r.compression_path().order == p.order
     m = len(targets)
     barriers = [b for *_, b in targets]
     assert p.order == list(np.argsort(barriers))                     # weakest layer first

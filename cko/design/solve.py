@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import Check, design_checks, energy_targets_met, facet_fit, ring_fit
+from ..checks import design_checks, energy_targets_met, surface_checks
 from ..errors import CkoError, SpecError
 from ..spec import load_spec
 from ..surface import TargetSurface
@@ -39,6 +39,12 @@ class DesignResult:
     def passed(self):
         """Whether every check passed."""
         return all(c.passed for c in self.checks)
+
+    def compression_path(self):
+        """The tessellation under quasi-static axial compression (figure 12):
+        see :func:`cko.compression.compression_path`."""
+        from ..compression import compression_path
+        return compression_path(self.tessellation)
 
     def to_dict(self):
         """The ``design.json`` object (lengths in spec units, angles radians, barrier ``U/(EA c_1)``)."""
@@ -126,12 +132,8 @@ def _solve_surface(spec, base_dir, method="auto"):
         t = _named(name, solve_nondevelopable, surface, n, m, h1=h1, h2=h2)
         label, nbranch = "closed form (3.2)-(3.7)", 1
     seconds = time.perf_counter() - t0
-    checks = design_checks(t, surface, developable=developable)
-    facet = facet_fit(t, surface)
-    tol = spec["surface"].get("tolerance")
-    if tol is not None:
-        checks.append(Check("surface fit (max facet deviation, length units)", facet <= tol, facet, float(tol)))
-    fit = {"max_ring_error": ring_fit(t, surface) * float(np.max(t.radii)), "max_facet_error": facet}
+    fit_checks, fit = surface_checks(t, surface, spec["surface"].get("tolerance"))
+    checks = design_checks(t, developable=developable) + fit_checks
     solver = {"method": label, "seconds": seconds, "residual": fit["max_ring_error"], "branches": nbranch}
     return DesignResult(spec, t, checks, fit, solver)
 
