@@ -30,7 +30,7 @@ from ..roots import bracketed_root
 from ..energy import energy_bar
 from ..errors import InfeasibleDesignError
 from ..states import saddle_point
-from ..unit import Units, is_valid_unit
+from ..unit import Units, alpha_and_convexity
 from .nondevelopable import layer_geometry, tessellation_from_rings
 
 __all__ = ["layer_barrier", "first_layer_branches", "next_layer_branches", "solve_energy", "SCAN_POINTS",
@@ -55,7 +55,8 @@ def layer_barrier(n, R_bottom, R_top, h1, h2, c_ref=1.0):
     g = layer_geometry(n, R_bottom, R_top, h1, h2)
     s = np.sin(np.pi / n)
     ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1.0) & np.isfinite(g["c"])
-    ok &= is_valid_unit(n, 2 * R_top * s, 2 * R_bottom * s, np.where(ok, g["c"], 1.0), np.where(ok, g["beta"], 1.0))
+    ok &= alpha_and_convexity(2 * R_top * s, 2 * R_bottom * s, np.where(ok, g["c"], 1.0),
+                              np.where(ok, g["beta"], 1.0))[1]
     out = np.full(R_bottom.shape, np.nan)
     if np.any(ok):
         u = Units.trusted(n, 2 * R_top[ok] * s, 2 * R_bottom[ok] * s, g["c"][ok], g["beta"][ok])
