@@ -132,7 +132,7 @@ def bar_balance(units: Units, h, phi):
     return tc + td
 
 
-def _cone_point(units: Units, ct):
+def _cone_point(ct):
     """The mountain crease has zero length: ``R = r`` (parallelogram cells), ``h = 0``, ``phi = 0``.
 
     There ``U`` has a cone point; derivatives are given as their limits along
@@ -159,7 +159,7 @@ def energy_gradient(units: Units, h, phi):
     h = np.asarray(h, float)
     psi_c, psi_d = _angles(units, phi)
     ct, dt = crease_lengths(units, h, phi)
-    cone = _cone_point(units, ct)
+    cone = _cone_point(ct)
     k = units.n / units.c
     with np.errstate(divide="ignore", invalid="ignore"):
         tc, td = _tension_terms(units, ct, dt)
@@ -194,7 +194,7 @@ def energy_hessian(units: Units, h, phi):
     tc, td = _tension_terms(units, ct, dt)
     k = units.n / units.c
     rR = units.rR
-    cone = _cone_point(units, ct)
+    cone = _cone_point(ct)
     with np.errstate(divide="ignore", invalid="ignore"):
         ic3, id3 = 1.0 / ct ** 3, 1.0 / dt ** 3
         sc, sd = np.sin(psi_c), np.sin(psi_d)

@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 
 from ..energy import energy_bar
 from ..tessellation import Tessellation
-from ..unit import Units, flat_cell, _cell_angles
+from ..unit import Units, alpha_and_convexity
 from .nondevelopable import solve_nondevelopable
 
 __all__ = ["baseline_nondevelopable", "baseline_developable", "baseline_energy"]
@@ -83,11 +83,6 @@ def baseline_nondevelopable(surface, n, m, h1=None, h2=0.0):
     return Tessellation(n=n, b=b, c=c, beta=beta, h1=h1, phi1=phi1, h2=h2, phi2=phi2, z0=surface.z1), res
 
 
-def _alpha_plus_beta(n, b, c, beta):
-    ang = _cell_angles(flat_cell(b[1:], b[:-1], c, beta))
-    return ang[..., 1] + beta
-
-
 def baseline_developable(surface, n, m):
     """SLSQP on (3.2)-(3.6) + (3.9) with objective sum f^2 (the paper's section 3b)."""
     start = solve_nondevelopable(surface, n, m)
@@ -106,7 +101,7 @@ def baseline_developable(surface, n, m):
 
     def equalities(x):
         b, c, beta, h1, phi1, phi2 = _split(x, sizes)
-        ab = _alpha_plus_beta(n, b, c, beta)
+        ab = alpha_and_convexity(b[1:], b[:-1], c, beta)[0] + beta          # alpha_i + beta_i (3.10)
         return np.concatenate([_state_constraints(n, b, c, beta, phi1, phi2, h1, np.zeros(m)),
                                [np.sum(h1) - span], np.diff(ab)])
 

@@ -110,7 +110,7 @@ def shooting_residual(n, surface, m, S, approx=False):
     return G
 
 
-def _system_residual(n, surface, m, U):
+def _system_residual(n, surface, U):
     """Residuals of the developable system for unknowns ``U = (h_1..h_{m-1}, S)``, rows of ``U``.
 
     ``r_i = S_i(h_i) - S`` for every layer, the last one with
@@ -122,7 +122,7 @@ def _system_residual(n, surface, m, U):
     return angle_sum(n, surface, z[:, :-1], R[:, :-1], h) - U[:, -1:]
 
 
-def _newton_polish(n, surface, m, h_start, S_start, S_lo, S_hi, iters=30):
+def _newton_polish(n, surface, h_start, S_start, S_lo, S_hi, iters=30):
     """Newton on the full developable system from a bracketed starting point.
 
     The Jacobian is by forward differences, all columns in one vectorised call.
@@ -133,7 +133,7 @@ def _newton_polish(n, surface, m, h_start, S_start, S_lo, S_hi, iters=30):
     for _ in range(iters):
         eps = 1e-7 * np.maximum(np.abs(U), 1e-3)
         batch = np.vstack([U, U + np.diag(eps)])
-        F = _system_residual(n, surface, m, batch)
+        F = _system_residual(n, surface, batch)
         if not np.all(np.isfinite(F)):
             return None
         r = F[0]
@@ -145,7 +145,7 @@ def _newton_polish(n, surface, m, h_start, S_start, S_lo, S_hi, iters=30):
         U = U + step
         if np.max(np.abs(step) / np.maximum(np.abs(U), 1e-12)) <= 1e-14:
             break
-    r = _system_residual(n, surface, m, U[None, :])[0]
+    r = _system_residual(n, surface, U[None, :])[0]
     if not (np.all(np.isfinite(r)) and np.max(np.abs(r)) <= 1e-13 and S_lo <= U[-1] <= S_hi):
         return None
     h = np.concatenate([U[:-1], [surface.z2 - surface.z1 - U[:-1].sum()]])
@@ -154,7 +154,7 @@ def _newton_polish(n, surface, m, h_start, S_start, S_lo, S_hi, iters=30):
     return h, U[-1]
 
 
-def _top_radius(n, R0, h, S, span_hint):
+def _top_radius(n, R0, h, S):
     """``R_{i+1}`` with ``S_i = S`` for a layer of bottom radius ``R0`` and height ``h``.
 
     Scans the top radius over ``(0.02, 50) R0`` (log-spaced) for the sign change
@@ -187,7 +187,7 @@ def _rings_from_parameters(n, surface, m, p):
         return None, None
     R = [p[0]]
     for i in range(m):
-        r = _top_radius(n, R[-1], h[i], p[1], span)
+        r = _top_radius(n, R[-1], h[i], p[1])
         if not np.isfinite(r):
             return None, None
         R.append(r)
@@ -293,7 +293,7 @@ def solve_developable(surface, n, m):
         for s0 in (lo + w * (hi - lo), lo, hi):            # interpolated start first, then the bracket ends
             z0 = _march(n, surface, m, np.array([s0]), approx=True)[0][0]
             if np.all(np.isfinite(z0)):
-                polished = _newton_polish(n, surface, m, np.diff(z0), s0, lo, hi)
+                polished = _newton_polish(n, surface, np.diff(z0), s0, lo, hi)
             if polished is not None:
                 break
         if polished is None:                # fall back to the exact bracketed shooting
