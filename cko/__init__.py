@@ -18,7 +18,7 @@ from .classify import CASES, PHASES, case_code, classification_label, phase_code
 from .analysis import State, Transition, UnitAnalysis, analyze_unit, transitions
 from .landscape import EnergySurface, Path, energy_surface, tension_paths, torsion_paths
 from .phase import BarrierMap, PhaseDiagram, barrier_map, phase_diagram
-from .errors import InfeasibleDesignError, SpecError
+from .errors import FabricationError, InfeasibleDesignError, SpecError, VerificationError
 from .surface import TargetSurface
 from .tessellation import Tessellation
 from .design import DesignResult, solve
@@ -71,6 +71,8 @@ __all__ = [
     "barrier_map",
     "phase_diagram",
     "InfeasibleDesignError",
+    "FabricationError",
+    "VerificationError",
     "SpecError",
     "TargetSurface",
     "Tessellation",

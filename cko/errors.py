@@ -8,7 +8,8 @@ subclass also inherits the matching builtin, so callers may catch either
 
 from __future__ import annotations
 
-__all__ = ["CkoError", "InvalidUnitError", "InvalidParameterError", "SpecError", "InfeasibleDesignError"]
+__all__ = ["CkoError", "InvalidUnitError", "InvalidParameterError", "SpecError", "InfeasibleDesignError",
+           "FabricationError", "VerificationError"]
 
 
 class CkoError(Exception):
@@ -37,3 +38,14 @@ class SpecError(CkoError, ValueError):
 
 class InfeasibleDesignError(CkoError, ValueError):
     """No design satisfies the spec; the message names the layer and the condition."""
+
+
+class FabricationError(CkoError, ValueError):
+    """A fabrication request cannot be met (a bad option, a piece larger than the sheet).
+
+    The message names the option or piece and says what would work.
+    """
+
+
+class VerificationError(CkoError, RuntimeError):
+    """A written fabrication file failed its verification (it is removed, not left behind)."""

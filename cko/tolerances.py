@@ -95,3 +95,31 @@ CONTINUATION_TOL = 1e-12
 #: angle sums): exact designs are closed forms or roots polished to ~1e-15,
 #: so 1e-9 separates "exact" from "approximate" with six orders to spare.
 DESIGN_RTOL = 1e-9
+
+# ------------------------------------------------------------------ fabrication
+#: Crease lengths re-read from a DXF must equal the design's ``c``, ``d`` or
+#: ring edge times the scale to this many millimetres (the issue's figure).
+#: DXF stores doubles written with full precision by ezdxf, so the only loss
+#: is the layout's rounding, ~1e-13 mm for sheets under a metre.
+DXF_LENGTH_ATOL_MM = 1e-6
+
+#: FOLD isometry: every edge has the same length in the crease-pattern and
+#: folded frames to this relative tolerance.  Both frames come from the same
+#: design in double precision; the flat layout accumulates ~n eps of rounding
+#: along a row of n cells, far below 1e-9 for any n up to 10^4.
+FOLD_ISOMETRY_RTOL = 1e-9
+
+#: Closure of the flat layout: the rigid motion that maps one column of a
+#: developable sheet to the next must carry every ring's edge exactly (3.9).
+#: Relative to the largest edge; the layout is exact up to ~m n eps.
+FLAT_CLOSURE_RTOL = 1e-9
+
+#: Two flat pieces (or a piece and itself) overlap when their intersection
+#: area exceeds this fraction of the smaller face's area.  Neighbouring faces
+#: share edges, and shapely reports rounding-level areas for touching faces.
+OVERLAP_AREA_RTOL = 1e-9
+
+#: A solid's bounding box must match the design's scaled bounding box to the
+#: panel's half thickness plus this many millimetres (manifold3d computes in
+#: double precision; 1e-6 mm leaves room for the hull's rounding).
+SOLID_BBOX_ATOL_MM = 1e-6
