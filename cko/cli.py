@@ -1,7 +1,8 @@
 """Command-line interface: a thin layer over the Python API.
 
-Exit codes: 0 success; 2 invalid input (one line on stderr, no traceback);
-for ``cko design`` also 3 (a check failed) and 4 (infeasible spec).
+Exit codes: 0 success; 2 invalid input or an impossible request (one line on
+stderr, no traceback); 3 a check or a file verification failed (``cko
+design``, ``cko fabricate``); 4 infeasible spec (``cko design``).
 """
 
 from __future__ import annotations
@@ -82,9 +83,9 @@ def _cmd_figures(args, out):
 
 def _cmd_design(args, out):
     import os
-    import tempfile
 
     from .design import solve
+    from .files import atomic_path
     from .errors import InfeasibleDesignError
 
     try:
@@ -94,15 +95,38 @@ def _cmd_design(args, out):
         return EXIT_INFEASIBLE
     os.makedirs(args.out, exist_ok=True)
     target = os.path.join(args.out, "design.json")
-    fd, tmp = tempfile.mkstemp(dir=args.out, prefix=".design.", suffix=".json")
-    with os.fdopen(fd, "w") as f:               # no half-written design.json under its final name
+    with atomic_path(target) as tmp, open(tmp, "w") as f:    # no half-written design.json
         json.dump(result.to_dict(), f, indent=1)
-    os.replace(tmp, target)
     failed = [c.name for c in result.checks if not c.passed]
     print(f"{target}: {result.tessellation.m} layers x {result.tessellation.n} cells, "
           f"{len(result.checks) - len(failed)}/{len(result.checks)} checks passed", file=out)
     if failed:
         sys.stderr.write("cko design: check failed: " + "; ".join(failed) + "\n")
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
+
+
+def _cmd_fabricate(args, out):
+    from .errors import VerificationError
+    from .fabricate import fabricate
+
+    overrides = {"scale_mm": args.scale_mm, "crease": args.crease, "solid": args.solid, "sheet_mm": args.sheet,
+                 "kerf_mm": args.kerf_mm, "colours": args.colours, "state": args.state, "tab_mm": args.tab_mm}
+    try:
+        result = fabricate(args.dir, progress=lambda msg: print(f"cko fabricate: {msg}", file=sys.stderr),
+                           **overrides)
+    except VerificationError as exc:
+        sys.stderr.write(f"cko fabricate: verification failed: {exc}\n")
+        return EXIT_CHECK_FAILED
+    for note in result.notes:
+        print(f"note: {note}", file=out)
+    for path in result.files:
+        print(path, file=out)
+    failed = [c.name for c in result.checks if not c.passed]
+    print(f"{len(result.checks) - len(failed)}/{len(result.checks)} fabrication checks passed "
+          f"(scale {result.options['scale_mm']:g} mm per unit)", file=out)
+    if failed:
+        sys.stderr.write("cko fabricate: check failed: " + "; ".join(failed) + "\n")
         return EXIT_CHECK_FAILED
     return EXIT_OK
 
@@ -125,6 +149,19 @@ def build_parser():
     d.add_argument("--out", required=True, help="output directory")
     d.add_argument("--method", choices=("auto", "baseline"), default="auto")
     d.set_defaults(run=_cmd_design)
+    fb = sub.add_parser("fabricate", help="DXF, FOLD, previews and solids of a design written by `cko design`")
+    fb.add_argument("dir", help="directory holding design.json")
+    fb.add_argument("--scale-mm", type=_number, help="millimetres per design length unit "
+                    "(default: the spec's fabrication.scale_mm, else 10)")
+    fb.add_argument("--crease", choices=("line", "perforated"), help="crease style in the DXF (default line)")
+    fb.add_argument("--solid", choices=("shell", "hinged", "truss", "none"),
+                    help="3D-printable solid (default: shell for non-developable designs, none otherwise)")
+    fb.add_argument("--sheet", help="sheet size WxH in mm or A2/A3/A4/letter/tabloid (default A3, 420x297)")
+    fb.add_argument("--kerf-mm", type=_number, help="laser kerf; outlines are offset by kerf/2 (default 0)")
+    fb.add_argument("--colours", help="DXF colour profile: standard (default) or red-cut")
+    fb.add_argument("--tab-mm", type=_number, help="glue tab width (default 5 mm)")
+    fb.add_argument("--state", choices=("deployed", "folded"), help="state of the solid and FOLD folded form")
+    fb.set_defaults(run=_cmd_fabricate)
     return p
 
 

@@ -54,6 +54,15 @@ class Tessellation:
     phi2: np.ndarray
     z0: float = 0.0
 
+    @classmethod
+    def from_dict(cls, design):
+        """The tessellation of a ``design.json`` object (:meth:`cko.design.DesignResult.to_dict`)."""
+        layers = design["layers"]
+        col = lambda k: np.array([float(L[k]) for L in layers])
+        b = np.append(col("b"), float(layers[-1]["a"]))
+        return cls(int(design["n"]), b, col("c"), col("beta"), col("h1"), col("phi1"), col("h2"), col("phi2"),
+                   float(design["rings"][0]["z"]))
+
     @property
     def m(self):
         """Number of layers."""

@@ -15,7 +15,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from cko.energy import energy_bar, energy_gradient, energy_hessian
-from cko.unit import Units
+from cko.states import zero_energy_states
+from cko.tessellation import Tessellation
+from cko.unit import Units, is_valid_unit
 
 
 def grid_local_minima(E):
@@ -178,3 +180,57 @@ def grid_mountain_pass(n, a, b, c, beta, state_a, state_b, grid=801):
         if added[na] and added[nb] and find(na) == find(nb):
             return float(E[i])
     return float("nan")
+
+
+def random_bistable_layers(rng, n, m, draws=20_000):
+    """Random rings ``b (m + 1,)`` and cells ``c, beta (m,)``, each layer bistable with two zero-energy states."""
+    while True:
+        b = rng.uniform(1.0, 2.0, m + 1)
+        c, beta = np.empty(m), np.empty(m)
+        for i in range(m):
+            ci, bi = rng.uniform(0.5, 4.0, draws), rng.uniform(0.3, 2.8, draws)
+            ok = is_valid_unit(n, b[i + 1], b[i], ci, bi)
+            ci, bi = ci[ok], bi[ok]
+            h, _ = zero_energy_states(Units(n, b[i + 1], b[i], ci, bi))
+            good = np.nonzero(np.all(np.isfinite(h), axis=1) & np.all(h > 0.05 * ci[:, None], axis=1))[0]
+            if good.size == 0:
+                break
+            c[i], beta[i] = ci[good[0]], bi[good[0]]
+        else:
+            return b, c, beta
+
+
+def random_tessellation(rng, n, m):
+    """A random tessellation of bistable layers in their two zero-energy states (non-developable in general)."""
+    b, c, beta = random_bistable_layers(rng, n, m)
+    h, phi = zero_energy_states(Units(n, b[1:], b[:-1], c, beta))
+    return Tessellation(n, b, c, beta, h[:, 0], phi[:, 0], h[:, 1], phi[:, 1])
+
+
+def _surface(name, n, m, developable, surface, scale):
+    return {"name": name, "kind": "surface", "n": n, "layers": m, "developable": developable,
+            "surface": surface, "fabrication": {"scale_mm": scale}}
+
+
+def _energy(name, n, targets, scale):
+    return {"name": name, "kind": "energy", "n": n, "fabrication": {"scale_mm": scale},
+            "targets": [dict(zip(("h1", "h2", "barrier"), t)) for t in targets]}
+
+
+#: The paper's designs of the inverse-design figures, with scales that fit A3.
+PAPER_DESIGNS = {
+    "fig8a": _surface("fig8a", 10, 6, False, {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-5, 5]}, 5.0),
+    "fig8b": _surface("fig8b", 10, 6, False, {"implicit": "rho**2/36 + 3*z**2/100 - 1", "rho_range": [0.5, 10],
+                                              "z": [-5, 5]}, 5.0),
+    "fig8c": _surface("fig8c", 10, 6, False, {"radius": "2*sin(-0.6*z) + 4", "z": [-5, 5]}, 5.0),
+    "fig10a": _surface("fig10a", 10, 6, True, {"implicit": "(z + 6)*rho - 54", "rho_range": [0.1, 50],
+                                               "z": [0, 12]}, 5.0),
+    "fig10b": _surface("fig10b", 10, 6, True, {"implicit": "rho**2 + 6*z - 81", "rho_range": [0.1, 50],
+                                               "z": [0, 12]}, 5.0),
+    "fig10c": _surface("fig10c", 10, 6, True, {"implicit": "2*rho + z - 18", "rho_range": [0.1, 50],
+                                               "z": [0, 12]}, 5.0),
+    "fig11a": _energy("fig11a", 10, [(0.8, 0.2, 1e-3)], 40.0),
+    "fig11d": _energy("fig11d", 6, [(0.6, 0.2, 1e-4)], 40.0),
+    "fig12a": _energy("fig12a", 10, [(0.6, 0.0, 1e-4), (0.4, 0.0, 5e-4)], 40.0),
+    "fig12b": _energy("fig12b", 8, [(0.8, 0.0, 6e-4), (0.6, 0.0, 1e-3), (0.4, 0.0, 2e-3)], 40.0),
+}

@@ -6,6 +6,7 @@ import subprocess
 import numpy as np
 import pytest
 import yaml
+from common import random_bistable_layers
 
 from cko import InfeasibleDesignError, SpecError, Units, is_valid_unit, solve, stable_states, zero_energy_states
 
@@ -61,29 +62,11 @@ def test_profile_table_surface(tmp_path):
     assert r.passed and np.allclose(r.tessellation.radii, ref.radii, rtol=1e-3)
 
 
-def _random_bistable_tessellation(rng, n, m, draws=20_000):
-    """Random rings and cells, each layer bistable with two zero-energy states."""
-    while True:
-        b = rng.uniform(1.0, 2.0, m + 1)
-        c, beta = np.empty(m), np.empty(m)
-        for i in range(m):
-            ci, bi = rng.uniform(0.5, 4.0, draws), rng.uniform(0.3, 2.8, draws)
-            ok = is_valid_unit(n, b[i + 1], b[i], ci, bi)
-            ci, bi = ci[ok], bi[ok]
-            h, _ = zero_energy_states(Units(n, b[i + 1], b[i], ci, bi))
-            good = np.nonzero(np.all(np.isfinite(h), axis=1) & np.all(h > 0.05 * ci[:, None], axis=1))[0]
-            if good.size == 0:
-                break
-            c[i], beta[i] = ci[good[0]], bi[good[0]]
-        else:
-            return b, c, beta
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_closed_loop_random_geometry_is_recovered(seed, tmp_path):
     rng = np.random.default_rng(seed)
     n, m = int(rng.integers(4, 16)), int(rng.integers(1, 6))
-    b, c, beta = _random_bistable_tessellation(rng, n, m)
+    b, c, beta = random_bistable_layers(rng, n, m)
     u = Units(n, b[1:], b[:-1], c, beta)
     h, phi = zero_energy_states(u)                      # forward: the unit model
     h1, h2 = h[:, 0], h[:, 1]

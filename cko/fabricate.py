@@ -1,0 +1,297 @@
+"""``cko.fabricate``: from a solved design to the files a maker takes to a machine.
+
+Data flows one way: the design (``design.json`` of ``cko design``, or a
+:class:`~cko.design.DesignResult`) -> tessellation -> crease pattern / facet
+mesh / solid -> files.  Each output builds only the geometry it uses: the DXF
+and FOLD files the flat pattern, the previews the facet mesh, the STL/3MF the
+manifold solid (only when a solid is wanted).
+
+Files written into the design's directory:
+
+``crease_pattern.dxf`` (or ``crease_pattern_<k>.dxf``, one per sheet)
+    Laser-cutter DXF, mm (:mod:`cko.dxf`).
+``pattern.fold``
+    FOLD 1.2 crease pattern + folded form (:mod:`cko.fold`).
+``pattern.png``, ``model.png``
+    Previews (:mod:`cko.preview`).
+``model.stl`` (and ``model.3mf``)
+    3D-printable solid, mm (:mod:`cko.solid`): by default for non-developable
+    designs, which cannot be folded from one sheet.
+
+Every file is built in a temporary directory, verified, and only then moved
+into place; the verifications are added to ``design.json``'s checks (tagged
+``"stage": "fabrication"``, replaced on every run) with a ``fabrication``
+record of options, files, notes and timings.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field, fields, replace
+
+from .crease_pattern import A3_MM, crease_pattern, is_one_sheet
+from .dxf import DxfOptions, write_dxf
+from .errors import FabricationError
+from .files import atomic_path
+from .fold import fold_document, write_fold
+from .tessellation import Tessellation
+
+__all__ = ["FabricationOptions", "FabricationResult", "fabricate", "fabricate_design", "DEFAULT_SCALE_MM",
+           "SHEETS_MM", "parse_sheet"]
+
+#: Millimetres per design length unit when neither the option nor the spec's
+#: ``fabrication.scale_mm`` gives one.
+DEFAULT_SCALE_MM = 10.0
+
+#: Named sheet sizes, landscape (mm).
+SHEETS_MM = {"A2": (594.0, 420.0), "A3": A3_MM, "A4": (297.0, 210.0), "letter": (279.4, 215.9),
+             "tabloid": (431.8, 279.4)}
+
+SOLID_CHOICES = ("shell", "hinged", "truss", "none")
+
+
+def parse_sheet(text):
+    """A sheet size from ``"WxH"`` (mm) or a name in :data:`SHEETS_MM`."""
+    if isinstance(text, (tuple, list)):
+        return tuple(float(x) for x in text)
+    key = {k.lower(): k for k in SHEETS_MM}.get(str(text).strip().lower())
+    if key:
+        return SHEETS_MM[key]
+    try:
+        w, h = (float(x) for x in str(text).lower().split("x"))
+    except ValueError:
+        raise FabricationError(f"sheet size must be WxH in mm (e.g. 420x297) or one of {sorted(SHEETS_MM)}, "
+                               f"got {text!r}") from None
+    return (w, h)
+
+
+@dataclass(frozen=True)
+class FabricationOptions:
+    """Every fabrication option (lengths mm); ``None`` means the spec's value or the default.
+
+    Parameters
+    ----------
+    scale_mm : float or None
+        One design length unit in mm (default: spec ``fabrication.scale_mm``,
+        else :data:`DEFAULT_SCALE_MM`).
+    crease : {"line", "perforated"}
+    solid : {"shell", "hinged", "truss", "none"} or None
+        ``None``: ``shell`` for non-developable designs, ``none`` for developable ones.
+    sheet_mm : (float, float)
+        Sheet width and height (default A3 landscape, 420 x 297).
+    tab_mm : float
+        Glue tab width.
+    state : {"deployed", "folded"}
+        State of the solid and of the FOLD folded form.
+    cut_mm, bridge_mm, vertex_margin_mm, kerf_mm, colours
+        DXF options (:class:`cko.dxf.DxfOptions`).
+    thickness_mm, gap_mm, web_mm, bar_radius_mm
+        Solid options (:class:`cko.solid.SolidOptions`).
+    """
+
+    scale_mm: float = None
+    crease: str = "line"
+    solid: str = None
+    sheet_mm: tuple = A3_MM
+    tab_mm: float = 5.0
+    state: str = "deployed"
+    cut_mm: float = 1.0
+    bridge_mm: float = 1.0
+    vertex_margin_mm: float = 1.0
+    kerf_mm: float = 0.0
+    colours: object = "standard"
+    thickness_mm: float = 1.2
+    gap_mm: float = 0.8
+    web_mm: float = 0.4
+    bar_radius_mm: float = None
+
+    @classmethod
+    def from_spec(cls, spec, **overrides):
+        """Options from a spec's ``fabrication`` block, then ``overrides`` (``None`` values ignored)."""
+        block = dict(spec.get("fabrication", {}) if spec else {})
+        if "sheet" in block:
+            block["sheet_mm"] = parse_sheet(block.pop("sheet"))
+        names = {f.name for f in fields(cls)}
+        unknown = set(block) - names
+        if unknown:
+            raise FabricationError(f"unknown fabrication option(s): {', '.join(sorted(unknown))}")
+        block.update({k: v for k, v in overrides.items() if v is not None})
+        if "sheet_mm" in block:
+            block["sheet_mm"] = parse_sheet(block["sheet_mm"])
+        return cls(**block)
+
+    def dxf(self):
+        return DxfOptions(crease=self.crease, cut_mm=self.cut_mm, bridge_mm=self.bridge_mm,
+                          vertex_margin_mm=self.vertex_margin_mm, kerf_mm=self.kerf_mm, colours=self.colours)
+
+    def solid_options(self, mode):
+        from .solid import SolidOptions
+
+        return SolidOptions(mode=mode, thickness_mm=self.thickness_mm, gap_mm=self.gap_mm, web_mm=self.web_mm,
+                            bar_radius_mm=self.bar_radius_mm)
+
+
+@dataclass
+class FabricationResult:
+    """What :func:`fabricate` made: files (paths), checks, notes and seconds per output."""
+
+    files: list
+    checks: list
+    notes: list
+    seconds: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+
+    @property
+    def passed(self):
+        return all(c.passed for c in self.checks)
+
+
+def _states(state):
+    if state not in ("deployed", "folded"):
+        raise FabricationError(f"fabrication option 'state' must be 'deployed' or 'folded', got {state!r}")
+    return 1 if state == "deployed" else 2
+
+
+def fabricate_design(t, directory, *, name="design", developable=None, options=FabricationOptions(),
+                     progress=None):
+    """Write the fabrication files of tessellation ``t`` into ``directory``.
+
+    Parameters
+    ----------
+    t : Tessellation
+    directory : path
+    name : str
+        Design name, for titles.
+    developable : bool or None
+        Whether the design was solved as developable (decides the default
+        solid); ``None``: from the geometry (3.9).
+    options : FabricationOptions
+    progress : callable or None
+        Called with a short message before each output.
+
+    Returns
+    -------
+    FabricationResult
+
+    Raises
+    ------
+    FabricationError
+        Bad options or an impossible request; nothing is written.
+    VerificationError
+        A written file failed its verification; nothing is moved into place.
+    """
+    say = progress or (lambda msg: None)
+    states = _states(options.state)
+    scale = DEFAULT_SCALE_MM if options.scale_mm is None else options.scale_mm
+    if developable is None:
+        developable = is_one_sheet(t)
+    solid_mode = options.solid or ("none" if developable else "shell")
+    if solid_mode not in SOLID_CHOICES:
+        raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, got {solid_mode!r}")
+    dxf_opts = options.dxf()                                      # validates before anything is built
+    solid_opts = options.solid_options(solid_mode) if solid_mode != "none" else None
+    seconds, checks, names = {}, [], []
+    os.makedirs(directory, exist_ok=True)
+    work = tempfile.mkdtemp(dir=directory, prefix=".fabricate-")
+    try:
+        clock = time.perf_counter()
+        say("crease pattern")
+        cp = crease_pattern(t, scale_mm=scale, states=states, tab_mm=options.tab_mm, sheet_mm=options.sheet_mm)
+        checks += cp.checks
+        seconds["crease pattern"] = time.perf_counter() - clock
+
+        clock = time.perf_counter()
+        say(f"DXF ({cp.sheets} sheet{'s' if cp.sheets > 1 else ''})")
+        for s in range(cp.sheets):
+            fname = "crease_pattern.dxf" if cp.sheets == 1 else f"crease_pattern_{s + 1}.dxf"
+            title = f"cko {name}: sheet {s + 1} of {cp.sheets}, {scale:g} mm per unit, {options.crease} creases"
+            for c in write_dxf(cp, os.path.join(work, fname), sheet=s, options=dxf_opts, title=title):
+                checks.append(_tagged(c, fname))
+            names.append(fname)
+        seconds["dxf"] = time.perf_counter() - clock
+
+        clock = time.perf_counter()
+        say("FOLD")
+        checks.append(write_fold(fold_document(cp, t, states=states, title=f"cko {name}"),
+                                 os.path.join(work, "pattern.fold")))
+        names.append("pattern.fold")
+        seconds["fold"] = time.perf_counter() - clock
+
+        clock = time.perf_counter()
+        say("previews")
+        from .preview import plot_model, plot_pattern
+
+        plot_pattern(cp, os.path.join(work, "pattern.png"))
+        plot_model(t, os.path.join(work, "model.png"), scale_mm=scale)
+        names += ["pattern.png", "model.png"]
+        seconds["previews"] = time.perf_counter() - clock
+
+        if solid_opts is not None:
+            clock = time.perf_counter()
+            say(f"solid ({solid_mode})")
+            from .mesh import facet_mesh
+            from .solid import make_solid, write_solid
+
+            solid = make_solid(facet_mesh(t, states), scale_mm=scale, options=solid_opts)
+            checks += solid.checks
+            names += [os.path.basename(p) for p in write_solid(solid, work)]
+            seconds["solid"] = time.perf_counter() - clock
+        # everything verified: move into place, replacing what an earlier run left
+        files = []
+        for fname in names:
+            final = os.path.join(directory, fname)
+            os.replace(os.path.join(work, fname), final)
+            files.append(final)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    opts = asdict(replace(options, scale_mm=scale, solid=solid_mode))
+    return FabricationResult(files, checks, list(cp.notes), seconds, opts)
+
+
+def _tagged(check, fname):
+    return replace(check, name=f"{fname}: {check.name}")
+
+
+def fabricate(directory, *, options=None, progress=None, **overrides):
+    """Fabricate the design in ``directory`` (written by ``cko design``) and update its ``design.json``.
+
+    Options come from the spec's ``fabrication`` block, overridden by
+    ``options`` or keyword ``overrides`` (names of :class:`FabricationOptions`).
+    Files from an earlier run that this run does not write again (for
+    example ``crease_pattern_2.dxf`` after a rescale) are removed.
+
+    Returns
+    -------
+    FabricationResult
+    """
+    path = os.path.join(directory, "design.json")
+    try:
+        with open(path) as f:
+            design = json.load(f)
+        t = Tessellation.from_dict(design)
+    except FileNotFoundError:
+        raise FabricationError(f"{path} not found: run `cko design SPEC --out {directory}` first") from None
+    except (ValueError, KeyError, TypeError, IndexError) as exc:
+        raise FabricationError(f"{path} is not a cko design.json ({type(exc).__name__}: {exc})") from None
+    if options is None:
+        options = FabricationOptions.from_spec(design.get("spec", {}), **overrides)
+    elif overrides:
+        options = replace(options, **{k: v for k, v in overrides.items() if v is not None})
+    previous = design.get("fabrication", {}).get("files", [])
+    result = fabricate_design(t, directory, name=design.get("name", "design"),
+                              developable=bool(design.get("developable", False)), options=options, progress=progress)
+    for fname in previous:
+        stale = os.path.join(directory, fname)
+        if fname not in {os.path.basename(p) for p in result.files} and os.path.isfile(stale):
+            os.remove(stale)
+    design["checks"] = [c for c in design.get("checks", []) if c.get("stage") != "fabrication"] + [
+        {**c.to_dict(), "stage": "fabrication"} for c in result.checks]
+    design["fabrication"] = {"options": result.options, "files": [os.path.basename(p) for p in result.files],
+                             "notes": result.notes, "seconds": result.seconds}
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
+        json.dump(design, f, indent=1)
+    return result
