@@ -121,13 +121,9 @@ def facet_fit(t, surface, samples=6):
     sample's distance to the surface of revolution is its meridian-plane
     distance to the generator.
     """
-    V = t.vertices(1)
-    lower, upper = V[:-1], V[1:]
-    # cell j of layer i: B_{j-1} B_j A_j A_{j-1}; valley A_j B_{j-1}
-    Bm1 = np.roll(lower, 1, axis=1)
-    tri1 = np.stack([Bm1, lower, upper], axis=-2)                # B_{j-1}, B_j, A_j
-    tri2 = np.stack([Bm1, upper, np.roll(upper, 1, axis=1)], axis=-2)   # B_{j-1}, A_j, A_{j-1}
-    tris = np.concatenate([tri1.reshape(-1, 3, 3), tri2.reshape(-1, 3, 3)])
+    from .mesh import grid_topology
+
+    tris = t.vertices(1).reshape(-1, 3)[grid_topology(t.m, t.n, closed=True).faces]   # (2 m n, 3, 3)
     k = samples - 1
     w = np.array([(i / k, j / k, 1 - (i + j) / k) for i in range(samples) for j in range(samples - i)])
     P = np.einsum("sk,tkx->tsx", w, tris).reshape(-1, 3)

@@ -97,11 +97,16 @@ def _cmd_design(args, out):
     target = os.path.join(args.out, "design.json")
     with atomic_path(target) as tmp, open(tmp, "w") as f:    # no half-written design.json
         json.dump(result.to_dict(), f, indent=1)
-    failed = [c.name for c in result.checks if not c.passed]
-    print(f"{target}: {result.tessellation.m} layers x {result.tessellation.n} cells, "
-          f"{len(result.checks) - len(failed)}/{len(result.checks)} checks passed", file=out)
+    return _report_checks("design", result.checks, f"{target}: {result.tessellation.m} layers x "
+                          f"{result.tessellation.n} cells, {{passed}}/{{total}} checks passed", out)
+
+
+def _report_checks(command, checks, summary, out):
+    """Print ``summary`` (with ``{passed}``/``{total}``); exit code 3 naming the failed checks."""
+    failed = [c.name for c in checks if not c.passed]
+    print(summary.format(passed=len(checks) - len(failed), total=len(checks)), file=out)
     if failed:
-        sys.stderr.write("cko design: check failed: " + "; ".join(failed) + "\n")
+        sys.stderr.write(f"cko {command}: check failed: " + "; ".join(failed) + "\n")
         return EXIT_CHECK_FAILED
     return EXIT_OK
 
@@ -122,13 +127,8 @@ def _cmd_fabricate(args, out):
         print(f"note: {note}", file=out)
     for path in result.files:
         print(path, file=out)
-    failed = [c.name for c in result.checks if not c.passed]
-    print(f"{len(result.checks) - len(failed)}/{len(result.checks)} fabrication checks passed "
-          f"(scale {result.options['scale_mm']:g} mm per unit)", file=out)
-    if failed:
-        sys.stderr.write("cko fabricate: check failed: " + "; ".join(failed) + "\n")
-        return EXIT_CHECK_FAILED
-    return EXIT_OK
+    return _report_checks("fabricate", result.checks, "{passed}/{total} fabrication checks passed "
+                          f"(scale {result.options['scale_mm']:g} mm per unit)", out)
 
 
 def build_parser():

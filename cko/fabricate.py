@@ -78,7 +78,6 @@ class FabricationOptions:
     scale_mm : float or None
         One design length unit in mm (default: spec ``fabrication.scale_mm``,
         else :data:`DEFAULT_SCALE_MM`).
-    crease : {"line", "perforated"}
     solid : {"shell", "hinged", "truss", "none"} or None
         ``None``: ``shell`` for non-developable designs, ``none`` for developable ones.
     sheet_mm : (float, float)
@@ -87,52 +86,60 @@ class FabricationOptions:
         Glue tab width.
     state : {"deployed", "folded"}
         State of the solid and of the FOLD folded form.
-    cut_mm, bridge_mm, vertex_margin_mm, kerf_mm, colours
-        DXF options (:class:`cko.dxf.DxfOptions`).
-    thickness_mm, gap_mm, web_mm, bar_radius_mm
-        Solid options (:class:`cko.solid.SolidOptions`).
+    dxf : DxfOptions
+        Crease style, perforation, kerf, colours (:class:`cko.dxf.DxfOptions`).
+    solid_parameters : dict
+        Panel thickness, hinge gap and web, bar radius: keyword arguments of
+        :class:`cko.solid.SolidOptions` other than ``mode``.
+
+    :meth:`from_spec` and :meth:`flat` use one flat namespace of option names
+    (``scale_mm``, ``crease``, ``kerf_mm``, ``thickness_mm``, ...), the names of
+    the spec's ``fabrication`` block and of ``cko fabricate``'s flags.
     """
 
     scale_mm: float = None
-    crease: str = "line"
     solid: str = None
     sheet_mm: tuple = A3_MM
     tab_mm: float = 5.0
     state: str = "deployed"
-    cut_mm: float = 1.0
-    bridge_mm: float = 1.0
-    vertex_margin_mm: float = 1.0
-    kerf_mm: float = 0.0
-    colours: object = "standard"
-    thickness_mm: float = 1.2
-    gap_mm: float = 0.8
-    web_mm: float = 0.4
-    bar_radius_mm: float = None
+    dxf: DxfOptions = DxfOptions()
+    solid_parameters: dict = field(default_factory=dict)
+
+    @staticmethod
+    def _groups():
+        from .solid import SolidOptions
+
+        own = {f.name for f in fields(FabricationOptions)} - {"dxf", "solid_parameters"}
+        return own, {f.name for f in fields(DxfOptions)}, {f.name for f in fields(SolidOptions)} - {"mode"}
 
     @classmethod
     def from_spec(cls, spec, **overrides):
         """Options from a spec's ``fabrication`` block, then ``overrides`` (``None`` values ignored)."""
-        block = dict(spec.get("fabrication", {}) if spec else {})
-        if "sheet" in block:
-            block["sheet_mm"] = parse_sheet(block.pop("sheet"))
-        names = {f.name for f in fields(cls)}
-        unknown = set(block) - names
+        flat = dict(spec.get("fabrication", {}) if spec else {})
+        if "sheet" in flat:
+            flat["sheet_mm"] = flat.pop("sheet")
+        flat.update({k: v for k, v in overrides.items() if v is not None})
+        own, dxf, solid = cls._groups()
+        unknown = set(flat) - own - dxf - solid
         if unknown:
             raise FabricationError(f"unknown fabrication option(s): {', '.join(sorted(unknown))}")
-        block.update({k: v for k, v in overrides.items() if v is not None})
-        if "sheet_mm" in block:
-            block["sheet_mm"] = parse_sheet(block["sheet_mm"])
-        return cls(**block)
+        if "sheet_mm" in flat:
+            flat["sheet_mm"] = parse_sheet(flat["sheet_mm"])
+        return cls(**{k: v for k, v in flat.items() if k in own},
+                   dxf=DxfOptions(**{k: v for k, v in flat.items() if k in dxf}),
+                   solid_parameters={k: v for k, v in flat.items() if k in solid})
 
-    def dxf(self):
-        return DxfOptions(crease=self.crease, cut_mm=self.cut_mm, bridge_mm=self.bridge_mm,
-                          vertex_margin_mm=self.vertex_margin_mm, kerf_mm=self.kerf_mm, colours=self.colours)
+    def flat(self):
+        """The options as one flat dict (the ``fabrication`` record of design.json)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("dxf", "solid_parameters")}
+        out.update(asdict(self.dxf))
+        out.update(self.solid_parameters)
+        return out
 
     def solid_options(self, mode):
         from .solid import SolidOptions
 
-        return SolidOptions(mode=mode, thickness_mm=self.thickness_mm, gap_mm=self.gap_mm, web_mm=self.web_mm,
-                            bar_radius_mm=self.bar_radius_mm)
+        return SolidOptions(mode=mode, **self.solid_parameters)
 
 
 @dataclass
@@ -192,7 +199,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     solid_mode = options.solid or ("none" if developable else "shell")
     if solid_mode not in SOLID_CHOICES:
         raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, got {solid_mode!r}")
-    dxf_opts = options.dxf()                                      # validates before anything is built
+    dxf_opts = options.dxf
     solid_opts = options.solid_options(solid_mode) if solid_mode != "none" else None
     seconds, checks, names = {}, [], []
     os.makedirs(directory, exist_ok=True)
@@ -208,7 +215,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
         say(f"DXF ({cp.sheets} sheet{'s' if cp.sheets > 1 else ''})")
         for s in range(cp.sheets):
             fname = "crease_pattern.dxf" if cp.sheets == 1 else f"crease_pattern_{s + 1}.dxf"
-            title = f"cko {name}: sheet {s + 1} of {cp.sheets}, {scale:g} mm per unit, {options.crease} creases"
+            title = f"cko {name}: sheet {s + 1} of {cp.sheets}, {scale:g} mm per unit, {dxf_opts.crease} creases"
             for c in write_dxf(cp, os.path.join(work, fname), sheet=s, options=dxf_opts, title=title):
                 checks.append(_tagged(c, fname))
             names.append(fname)
@@ -248,7 +255,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
             files.append(final)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    opts = asdict(replace(options, scale_mm=scale, solid=solid_mode))
+    opts = replace(options, scale_mm=scale, solid=solid_mode).flat()
     return FabricationResult(files, checks, list(cp.notes), seconds, opts)
 
 
@@ -279,8 +286,8 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
         raise FabricationError(f"{path} is not a cko design.json ({type(exc).__name__}: {exc})") from None
     if options is None:
         options = FabricationOptions.from_spec(design.get("spec", {}), **overrides)
-    elif overrides:
-        options = replace(options, **{k: v for k, v in overrides.items() if v is not None})
+    elif any(v is not None for v in overrides.values()):
+        options = FabricationOptions.from_spec({"fabrication": {**options.flat(), **overrides}})
     previous = design.get("fabrication", {}).get("files", [])
     result = fabricate_design(t, directory, name=design.get("name", "design"),
                               developable=bool(design.get("developable", False)), options=options, progress=progress)

@@ -27,3 +27,16 @@ def test_quick_start_commands_are_the_ci_commands():
     assert commands[:2] == ['pip install -e . && snakemake --cores 2', 'pip install -e ".[test]" && pytest']
     ci = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
     assert commands[1] in ci
+
+
+def test_fabrication_example_runs(tmp_path):
+    commands = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
+    (fab,) = [c for c in commands if "cko fabricate" in c]
+    root = Path(__file__).resolve().parents[1]
+    cmd = fab.replace("outputs/", f"{tmp_path}/")
+    r = subprocess.run(cmd, shell=True, cwd=root, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    files = sorted(p.name for p in (tmp_path / "fig8a").iterdir())
+    assert files == ["crease_pattern.dxf", "design.json", "model.3mf", "model.png", "model.stl", "pattern.fold",
+                     "pattern.png"] or files == ["crease_pattern.dxf", "design.json", "model.png", "model.stl",
+                                                 "pattern.fold", "pattern.png"]
