@@ -123,3 +123,11 @@ OVERLAP_AREA_RTOL = 1e-9
 #: panel's half thickness plus this many millimetres (manifold3d computes in
 #: double precision; 1e-6 mm leaves room for the hull's rounding).
 SOLID_BBOX_ATOL_MM = 1e-6
+
+#: A shell or hinged solid's volume must equal the Monte-Carlo quadrature of
+#: the union of its parts (``cko.solid``) to this relative error.  The
+#: quadrature (2**16 samples) has a standard error below 0.5 % of the volume
+#: (``Var(1/k) <= 1/4``, parts overlapping to at most half their total
+#: volume), so 3 % is six standard errors; a wrong thickness, a lost group of
+#: panels or a filled cavity moves the volume by far more.
+SOLID_VOLUME_RTOL = 0.03

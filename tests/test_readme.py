@@ -38,5 +38,4 @@ def test_fabrication_example_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     files = sorted(p.name for p in (tmp_path / "fig8a").iterdir())
     assert files == ["crease_pattern.dxf", "design.json", "model.3mf", "model.png", "model.stl", "pattern.fold",
-                     "pattern.png"] or files == ["crease_pattern.dxf", "design.json", "model.png", "model.stl",
-                                                 "pattern.fold", "pattern.png"]
+                     "pattern.png"]
