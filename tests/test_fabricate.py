@@ -134,7 +134,7 @@ def test_a_failed_verification_exits_3_and_moves_nothing_into_place(tmp_path, mo
 def test_python_api_matches_options():
     assert parse_sheet("A4") == (297.0, 210.0) and parse_sheet("100x50") == (100.0, 50.0)
     opts = FabricationOptions.from_spec({"fabrication": {"scale_mm": 3, "sheet": "A4"}}, crease="perforated")
-    assert opts.scale_mm == 3 and opts.sheet_mm == (297.0, 210.0) and opts.crease == "perforated"
+    assert opts.scale_mm == 3 and opts.sheet_mm == (297.0, 210.0) and opts.dxf.crease == "perforated"
     with pytest.raises(FabricationError, match="unknown fabrication option"):
         FabricationOptions.from_spec({"fabrication": {"colour": "red"}})
 
