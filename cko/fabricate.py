@@ -53,6 +53,10 @@ SHEETS_MM = {"A2": (594.0, 420.0), "A3": A3_MM, "A4": (297.0, 210.0), "letter": 
 
 SOLID_CHOICES = ("shell", "hinged", "truss", "none")
 
+#: Bars thinner than this radius (mm) are noted as hard to print: 0.8 mm
+#: diameter is about two extrusion widths of a 0.4 mm FDM nozzle.
+PRINTABLE_BAR_RADIUS_MM = 0.4
+
 
 def parse_sheet(text):
     """A sheet size from ``"WxH"`` (mm) or a name in :data:`SHEETS_MM`."""
@@ -201,7 +205,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
         raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, got {solid_mode!r}")
     dxf_opts = options.dxf
     solid_opts = options.solid_options(solid_mode) if solid_mode != "none" else None
-    seconds, checks, names = {}, [], []
+    seconds, checks, names, notes = {}, [], [], []
     os.makedirs(directory, exist_ok=True)
     work = tempfile.mkdtemp(dir=directory, prefix=".fabricate-")
     try:
@@ -209,6 +213,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
         say("crease pattern")
         cp = crease_pattern(t, scale_mm=scale, states=states, tab_mm=options.tab_mm, sheet_mm=options.sheet_mm)
         checks += cp.checks
+        notes += cp.notes
         seconds["crease pattern"] = time.perf_counter() - clock
 
         clock = time.perf_counter()
@@ -245,6 +250,10 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
 
             solid = make_solid(facet_mesh(t, states), scale_mm=scale, options=solid_opts)
             checks += solid.checks
+            if solid_mode == "truss" and solid.options.bar_radius_mm < PRINTABLE_BAR_RADIUS_MM:
+                notes.append(f"truss bars of radius {solid.options.bar_radius_mm:.3g} mm (limited by the design's "
+                             f"clearances at {scale:g} mm per unit) are thinner than {PRINTABLE_BAR_RADIUS_MM:g} mm, "
+                             "which most printers need: use a larger scale")
             names += [os.path.basename(p) for p in write_solid(solid, work)]
             seconds["solid"] = time.perf_counter() - clock
         # everything verified: move into place, replacing what an earlier run left
@@ -256,7 +265,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     finally:
         shutil.rmtree(work, ignore_errors=True)
     opts = replace(options, scale_mm=scale, solid=solid_mode).flat()
-    return FabricationResult(files, checks, list(cp.notes), seconds, opts)
+    return FabricationResult(files, checks, notes, seconds, opts)
 
 
 def _tagged(check, fname):

@@ -16,7 +16,7 @@ import pytest
 import trimesh
 
 import cko
-import cko.solid
+import cko.solid.files
 from cko import tolerances as tol
 from cko.errors import FabricationError, VerificationError
 from cko.mesh import facet_mesh
@@ -25,12 +25,6 @@ from cko.solid import (
     SOLID_MODES,
     Solid,
     SolidOptions,
-    _bar_frames,
-    _hulls_of,
-    _prismatoids,
-    _truss_flat,
-    _truss_stars,
-    _union_volume_quadrature,
     can_write_3mf,
     make_solid,
     resolve_options,
@@ -38,6 +32,8 @@ from cko.solid import (
     solid_parts,
     write_solid,
 )
+from cko.solid.truss import _bar_frames, _truss_flat, _truss_stars
+from cko.solid.volume import _hulls_of, _prismatoids, _union_volume_quadrature
 
 PAPER = {
     # name: (spec, scale in mm per design unit)
@@ -373,7 +369,7 @@ def test_write_solid_never_leaves_a_bad_file_under_the_final_name(tmp_path, monk
     assert os.listdir(tmp_path) == ["model.stl"]
     assert (tmp_path / "model.stl").read_bytes() == b"previous"
     # a file that fails its re-read check is removed, the previous file stays
-    real = cko.solid._verify_file
+    real = cko.solid.files._verify_file
 
     def truncating(path, *args):
         with open(path, "r+b") as f:
@@ -382,7 +378,7 @@ def test_write_solid_never_leaves_a_bad_file_under_the_final_name(tmp_path, monk
             f.write(np.uint32(len(solid.mesh.faces) - 1).tobytes())
         return real(path, *args)
 
-    monkeypatch.setattr(cko.solid, "_verify_file", truncating)
+    monkeypatch.setattr(cko.solid.files, "_verify_file", truncating)
     with pytest.raises(VerificationError, match="failed verification: .*triangles instead of"):
         write_solid(solid, tmp_path)
     assert os.listdir(tmp_path) == ["model.stl"]              # no temporary file left behind

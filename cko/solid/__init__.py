@@ -1,0 +1,64 @@
+"""3D-printable solids of a tessellation (manifold3d), written as STL (trimesh).
+
+Three models of a :class:`cko.mesh.FacetMesh`, all in millimetres (design
+coordinates times ``scale_mm``):
+
+``"shell"``
+    A rigid wall: every triangular facet a panel of thickness ``t`` centred
+    on the facet (the hull of its three vertices offset by ``+-t/2`` along
+    the facet's unit normal), all panels unioned.  Closed tube: genus 1.
+``"hinged"``
+    Print-in-place: rigid panels of thickness ``t`` separated by a clear gap
+    of at least ``g`` across every crease, joined by a thin web of thickness
+    ``w`` (``w < g``, ``w < t``) that bends along the crease.  Genus 1.
+``"truss"``
+    The bar-and-hinge truss of the paper (sections 2 and 4): a cylinder of
+    radius ``r_b`` along every edge (rings and creases) and a sphere of
+    radius ``r_j`` at every vertex.  Genus ``E - V + 1``, the cycle rank of
+    the edge graph: every triangle is a hole.
+
+Every solid is verified (:func:`solid_checks`) before it is returned; a
+failed check is an error.
+
+Submodules, one job each:
+
+* :mod:`~cko.solid.options`: the constants, :class:`SolidOptions` and :class:`Solid`;
+* :mod:`~cko.solid.facets`: per-facet geometry of the facet mesh, vertex joints and flat ends
+  (why the shell and hinged wall need them);
+* :mod:`~cko.solid.manifolds`: checked manifold3d operations (hulls, union, end cut);
+* :mod:`~cko.solid.hinged`: the hinged panels and webs (the 3D gap across a folded crease);
+* :mod:`~cko.solid.truss`: truss clearances and radii, bars, and the stitched stars;
+* :mod:`~cko.solid.volume`: the Monte-Carlo volume of a union of convex parts;
+* :mod:`~cko.solid.verify`: the checks of a built solid;
+* :mod:`~cko.solid.build`: :func:`make_solid`, :func:`solid_parts`, :func:`resolve_options`,
+  :func:`solid_checks`;
+* :mod:`~cko.solid.files`: :func:`write_solid` (verified STL and 3MF), :func:`can_write_3mf`.
+"""
+
+from .options import (
+    DEFAULT_BAR_RADIUS_MM,
+    MIN_PANEL_SCALE,
+    PANEL_OVERHANG,
+    SOLID_MODES,
+    TRUSS_CLEARANCE_FRACTION,
+    Solid,
+    SolidOptions,
+)
+from .build import make_solid, resolve_options, solid_checks, solid_parts
+from .files import can_write_3mf, write_solid
+
+__all__ = [
+    "DEFAULT_BAR_RADIUS_MM",
+    "MIN_PANEL_SCALE",
+    "PANEL_OVERHANG",
+    "SOLID_MODES",
+    "TRUSS_CLEARANCE_FRACTION",
+    "Solid",
+    "SolidOptions",
+    "can_write_3mf",
+    "make_solid",
+    "resolve_options",
+    "solid_checks",
+    "solid_parts",
+    "write_solid",
+]

@@ -1,0 +1,139 @@
+"""Volume of a union of convex parts by Monte-Carlo quadrature (the reference of the volume check)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+#: Samples of the volume quadrature (:func:`_union_volume_quadrature`): with
+#: 2**16 samples allocated by part volume the standard error of the estimate
+#: is at most ``0.5 (sum of part volumes / union volume) / 256`` of the union
+#: volume, 0.4 % when the parts overlap to half their total volume.
+_VOLUME_SAMPLES = 1 << 16
+
+_TETS = np.array([[0, 1, 2, 5], [0, 1, 4, 5], [0, 3, 4, 5]])      # a prism a0 a1 a2 b0 b1 b2 in 3 tetrahedra
+_SIDES = np.array([[0, 2, 1], [3, 4, 5], [0, 1, 4], [1, 2, 5], [2, 0, 3]])   # its 5 face planes
+
+
+@dataclass(frozen=True)
+class _Convex:
+    """Convex parts for the quadrature: inside iff ``normals . x <= offsets``; tetrahedra tile each part."""
+
+    normals: np.ndarray      # (G, P, 3)
+    offsets: np.ndarray      # (G, P)
+    tets: np.ndarray         # (G, T, 4, 3)
+    tet_volumes: np.ndarray  # (G, T)
+
+    @property
+    def volumes(self):
+        return self.tet_volumes.sum(axis=1)
+
+
+def _prismatoids(bottom, top):
+    """Convex hulls of triangle pairs ``(G, 3, 3)`` whose corresponding corners are joined by planar sides."""
+    X = np.concatenate([bottom, top], axis=1)
+    T = X[:, _TETS]
+    tv = np.abs(np.linalg.det(T[:, :, 1:] - T[:, :, :1])) / 6.0          # valid for convex position
+    Q = X[:, _SIDES]
+    nrm = np.cross(Q[:, :, 1] - Q[:, :, 0], Q[:, :, 2] - Q[:, :, 0])
+    nlen = np.linalg.norm(nrm, axis=2, keepdims=True)
+    nrm = nrm / np.where(nlen > 0, nlen, 1.0)
+    off = np.einsum("gpx,gpx->gp", nrm, Q[:, :, 0])
+    flip = np.einsum("gpx,gx->gp", nrm, X.mean(axis=1)) > off
+    return _Convex(np.where(flip[..., None], -nrm, nrm), np.where(flip, -off, off), T, tv)
+
+
+def _hulls_of(point_sets):
+    """Convex hulls of point sets (scipy/qhull), padded to a common number of planes and tetrahedra."""
+    hulls = [ConvexHull(p) for p in point_sets]
+    P = max(len(h.equations) for h in hulls)
+    G = len(hulls)
+    nrm, off = np.zeros((G, P, 3)), np.ones((G, P))          # padding: 0 . x <= 1
+    tets, tv = np.zeros((G, P, 4, 3)), np.zeros((G, P))      # padding: empty tetrahedra, never drawn
+    for g, h in enumerate(hulls):
+        k = len(h.equations)
+        nrm[g, :k], off[g, :k] = h.equations[:, :3], -h.equations[:, 3]
+        c = h.points[h.vertices].mean(axis=0)
+        tri = h.points[h.simplices]
+        tets[g, :k] = np.concatenate([np.broadcast_to(c, (k, 1, 3)), tri], axis=1)
+        tv[g, :k] = np.abs(np.linalg.det(tri - c)) / 6.0
+    return _Convex(nrm, off, tets, tv)
+
+
+def _union_volume_quadrature(groups, slab=None, samples=_VOLUME_SAMPLES, seed=0):
+    """Volume of a union of convex parts (optionally cut to ``z0 <= z <= z1``), by Monte Carlo, mm^3.
+
+    The union's volume is ``sum_i integral over part i of 1 / k(x)``, ``k(x)``
+    the number of parts containing ``x`` (an exact identity); each integral
+    is estimated from points drawn uniformly in the part (by tetrahedra),
+    ``k`` counted by half-space tests against every part whose bounding box
+    overlaps.  With a slab, points outside it count 0.
+
+    Parameters
+    ----------
+    groups : list of _Convex
+    slab : (float, float) or None
+
+    Returns
+    -------
+    estimate, standard_error_bound, total_part_volume : float
+        The bound uses ``Var(1/k) <= 1/4``, independent of the samples.
+    """
+    vol = np.concatenate([g.volumes for g in groups])
+    G, total = len(vol), float(vol.sum())
+    base = np.cumsum([0] + [len(g.volumes) for g in groups])
+    rng = np.random.default_rng(seed)
+    n_i = np.maximum(8, np.round(samples * vol / total).astype(int))
+    pts, lo, hi = [], [], []
+    for gi, g in enumerate(groups):
+        n_g = n_i[base[gi]:base[gi + 1]]
+        owner = np.repeat(np.arange(len(n_g)), n_g)
+        cum = np.cumsum(g.tet_volumes, axis=1) / g.volumes[:, None]
+        tet = np.minimum((rng.random(len(owner))[:, None] > cum[owner]).sum(axis=1), g.tets.shape[1] - 1)
+        w = rng.exponential(size=(len(owner), 4))
+        w /= w.sum(axis=1, keepdims=True)
+        pts.append(np.einsum("sk,skx->sx", w, g.tets[owner, tet]))
+        corners = g.tets.reshape(len(n_g), -1, 3)
+        live = np.repeat(g.tet_volumes > 0, 4, axis=1)[..., None]
+        lo.append(np.where(live, corners, np.inf).min(axis=1))
+        hi.append(np.where(live, corners, -np.inf).max(axis=1))
+    pts, lo, hi = np.concatenate(pts), np.concatenate(lo), np.concatenate(hi)
+    owner = np.repeat(np.arange(G), n_i)
+    start = np.cumsum(n_i) - n_i
+    # candidate pairs: overlapping bounding boxes
+    pi, pj = [], []
+    block = max(1, 4_000_000 // G)
+    for s in range(0, G, block):
+        a, b = np.nonzero(np.all((lo[s:s + block, None] <= hi[None]) & (hi[s:s + block, None] >= lo[None]), axis=2))
+        a += s
+        pi.append(a[a != b])
+        pj.append(b[a != b])
+    pi, pj = np.concatenate(pi), np.concatenate(pj)
+    k = np.ones(len(owner))
+    for gi, g in enumerate(groups):
+        sel = (pj >= base[gi]) & (pj < base[gi + 1])
+        qi, qj = pi[sel], pj[sel] - base[gi]
+        reps = n_i[qi]
+        bounds = np.concatenate([[0], np.cumsum(reps)])
+        chunk = 1_000_000                                     # sample-part pairs per step (~100 MB)
+        p = 0
+        while p < len(qi):
+            q = max(int(np.searchsorted(bounds, bounds[p] + chunk, side="right")) - 1, p + 1)
+            r = reps[p:q]
+            s_idx = np.repeat(start[qi[p:q]], r) + (np.arange(int(r.sum())) - np.repeat(np.cumsum(r) - r, r))
+            part = np.repeat(qj[p:q], r)
+            x = pts[s_idx]
+            near = np.all((x >= lo[part + base[gi]]) & (x <= hi[part + base[gi]]), axis=1)   # cheap first cut
+            s_idx, part, x = s_idx[near], part[near], x[near]
+            inside = np.all(np.einsum("spx,sx->sp", g.normals[part], x) <= g.offsets[part], axis=1)
+            np.add.at(k, s_idx[inside], 1.0)
+            p = q
+    weight = 1.0 / k
+    if slab is not None:
+        weight = weight * ((pts[:, 2] >= slab[0]) & (pts[:, 2] <= slab[1]))
+    mean = np.bincount(owner, weights=weight, minlength=G) / n_i
+    estimate = float(np.sum(vol * mean))
+    se_bound = float(0.5 * np.sqrt(np.sum(vol ** 2 / n_i)))
+    return estimate, se_bound, total
