@@ -54,10 +54,20 @@ def median_time(fn, repeat):
 def bench_size(m, n, developable, repeat, solids, out):
     from cko.solid import SolidOptions, make_solid
 
+    from cko.errors import FabricationError
+    from cko.solid import resolve_options
+
     t = solve(spec(m, n, developable)).tessellation
-    scale = 4.0 if developable else 5.0
-    sheet = (1200.0, 900.0) if developable else (420.0, 297.0)
-    rows = {}
+    mesh = facet_mesh(t)
+    scale = 5.0
+    for scale in (5.0, 10.0, 20.0, 40.0, 80.0):      # the smallest scale at which every solid mode fits
+        try:
+            [resolve_options(mesh, scale_mm=scale, options=SolidOptions(mode=mode)) for mode in solids]
+            break
+        except FabricationError:
+            continue
+    sheet = (4000.0, 3000.0)
+    rows = {"scale (mm per unit)": scale}
     rows["crease pattern"] = median_time(lambda: crease_pattern(t, scale_mm=scale, sheet_mm=sheet), repeat)
     cp = crease_pattern(t, scale_mm=scale, sheet_mm=sheet)
     for style in ("line", "perforated"):
@@ -68,7 +78,6 @@ def bench_size(m, n, developable, repeat, solids, out):
     rows["fold"] = median_time(lambda: write_fold(fold_document(cp, t), os.path.join(out, "p.fold")), repeat)
     rows["previews"] = median_time(lambda: (plot_pattern(cp, os.path.join(out, "p.png")),
                                             plot_model(t, os.path.join(out, "m.png"), scale_mm=scale)), repeat)
-    mesh = facet_mesh(t)
     for mode in solids:
         rows[f"solid ({mode})"] = median_time(lambda: make_solid(mesh, scale_mm=scale,
                                                                  options=SolidOptions(mode=mode)), repeat)
@@ -93,16 +102,17 @@ def main(argv=None):
             solids = () if developable else ("shell", "hinged", "truss")
             results = {(m, n): bench_size(m, n, developable, repeat, solids, out) for m, n in sizes}
             steps = list(next(iter(results.values())))
+            timed = [step for step in steps if not step.startswith("scale")]
             print(f"\n## {kind}\n")
             print("| step | " + " | ".join(f"{m} x {n}" for m, n in sizes) + " |")
             print("|---|" + "---:|" * len(sizes))
             for step in steps:
-                print(f"| {step} | " + " | ".join(f"{results[s][step]:.3f}" for s in sizes) + " |")
+                print(f"| {step} | " + " | ".join(f"{results[s][step]:.3g}" for s in sizes) + " |")
             # growth exponent of each step in the number of cells m n
             cells = np.array([m * n for m, n in sizes], float)
             print("\ngrowth with m x n (least-squares exponent of seconds ~ (m n)^k): " + ", ".join(
                 f"{step} k = {np.polyfit(np.log(cells), np.log([results[s][step] for s in sizes]), 1)[0]:.2f}"
-                for step in steps))
+                for step in timed))
 
 
 if __name__ == "__main__":

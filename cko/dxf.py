@@ -216,9 +216,11 @@ def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=Dx
     -------
     list of Check
     """
-    from ezdxf import recover
-
-    doc, auditor = recover.readfile(path)
+    try:
+        doc = ezdxf.readfile(path)           # the strict reader: a structural fault is a failed check
+    except (OSError, ezdxf.DXFError) as exc:
+        return [Check(f"DXF re-read ({type(exc).__name__}: {exc})", False, 1, 0)]
+    auditor = doc.audit()
     atol = tol.DXF_LENGTH_ATOL_MM
     colours = options.colour_map()
     checks = [Check("DXF units are mm ($INSUNITS = 4; value is $INSUNITS)", doc.header.get("$INSUNITS") == 4,
