@@ -36,7 +36,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from .crease_pattern import A3_MM, crease_pattern, is_one_sheet
 from .dxf import DxfOptions, write_dxf
 from .errors import FabricationError
-from .files import atomic_path
+from .files import atomic_path, remove_stale_temporaries
 from .fold import fold_document, write_fold
 from .tessellation import Tessellation
 
@@ -207,6 +207,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     solid_opts = options.solid_options(solid_mode) if solid_mode != "none" else None
     seconds, checks, names, notes = {}, [], [], []
     os.makedirs(directory, exist_ok=True)
+    remove_stale_temporaries(directory)                       # left by a killed run
     work = tempfile.mkdtemp(dir=directory, prefix=".fabricate-")
     try:
         clock = time.perf_counter()
@@ -288,9 +289,14 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
     try:
         with open(path) as f:
             design = json.load(f)
+        if design.get("status") in ("infeasible", "invalid"):
+            raise FabricationError(f"design {design.get('name')!r} was not made ({design['status']}: "
+                                   f"{design.get('reason', '')}): nothing to fabricate")
         t = Tessellation.from_dict(design)
     except FileNotFoundError:
         raise FabricationError(f"{path} not found: run `cko design SPEC --out {directory}` first") from None
+    except FabricationError:
+        raise
     except (ValueError, KeyError, TypeError, IndexError) as exc:
         raise FabricationError(f"{path} is not a cko design.json ({type(exc).__name__}: {exc})") from None
     if options is None:

@@ -9,9 +9,15 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
+import shutil
 import tempfile
 
-__all__ = ["atomic_path"]
+__all__ = ["atomic_path", "remove_stale_temporaries"]
+
+#: Names of what :func:`atomic_path` and ``cko fabricate`` leave behind when a
+#: process is killed mid-write: ``.<stem>.<8 random chars><ext>`` and ``.fabricate-<random>``.
+_TEMPORARY = re.compile(r"^\.(fabricate-[A-Za-z0-9_]{8}|[^.]+\.[A-Za-z0-9_]{8}\.[A-Za-z0-9]+)$")
 
 
 def _umask():
@@ -46,3 +52,20 @@ def atomic_path(path):
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+def remove_stale_temporaries(directory):
+    """Remove temporary files and directories a killed writer left in ``directory``; return their names.
+
+    Only names of the exact shapes this module and ``cko fabricate`` create
+    are touched.
+    """
+    removed = []
+    if not os.path.isdir(directory):
+        return removed
+    for name in os.listdir(directory):
+        if _TEMPORARY.match(name):
+            path = os.path.join(directory, name)
+            shutil.rmtree(path, ignore_errors=True) if os.path.isdir(path) else os.remove(path)
+            removed.append(name)
+    return removed

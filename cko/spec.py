@@ -44,7 +44,7 @@ def validate_spec(spec: dict, *, name=None):
     if not isinstance(spec, dict):
         raise SpecError(f"design {name or '?'}: a spec must be a mapping, got {type(spec).__name__}")
     label = spec.get("name", name) if isinstance(spec.get("name", name), str) else name
-    validator = jsonschema.Draft7Validator(schema())
+    validator = jsonschema.Draft202012Validator(schema())
     errors = sorted(validator.iter_errors(spec), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     if errors:
         e = errors[0]

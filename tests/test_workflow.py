@@ -1,33 +1,219 @@
-"""The Snakefile parses and the main job runs (real Snakemake, temporary copy)."""
+"""The Snakemake workflow: real runs in a temporary copy of the project.
 
+The small catalog ``config/catalogs/example.yaml`` has one entry of each kind
+(a unit, a non-developable and a developable surface, an energy design with a
+truss solid, and an infeasible target); its outputs are checked for validity,
+not just existence.
+"""
+
+import csv
 import json
+import re
 import shutil
+import signal
 import subprocess
+import time
+from html.parser import HTMLParser
 from pathlib import Path
 
+import ezdxf
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
 ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = "config/catalogs/example.yaml"
 
 
-def _copy_project(tmp_path):
+def copy_project(tmp_path):
     for name in ("Snakefile", "config", "workflow"):
         src = ROOT / name
         (shutil.copytree if src.is_dir() else shutil.copy)(src, tmp_path / name)
     return tmp_path
 
 
-def test_snakefile_dry_run(tmp_path):
-    d = _copy_project(tmp_path)
-    p = subprocess.run(["snakemake", "--cores", "1", "--dry-run"], cwd=d, capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr + p.stdout
-    assert "analyze_unit" in p.stdout and "draw_figures" in p.stdout
+def snakemake(d, *args, timeout=600):
+    return subprocess.run(["snakemake", *args], cwd=d, capture_output=True, text=True, timeout=timeout)
 
 
-def test_main_job_runs_end_to_end(tmp_path):
-    d = _copy_project(tmp_path)
-    p = subprocess.run(["snakemake", "--cores", "2"], cwd=d, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr + p.stdout
-    fig5 = json.loads((d / "outputs/units/fig5.json").read_text())
-    assert fig5["classification"] == "bistable: two zero-energy states"
-    fig3b = json.loads((d / "outputs/units/fig3b.json").read_text())
-    assert fig3b["case"] == "1" and fig3b["flags"]["flat_foldable"]
-    assert len(list((d / "outputs/figures").glob("*.png"))) == 4
+@pytest.fixture(scope="module")
+def example_run(tmp_path_factory):
+    d = copy_project(tmp_path_factory.mktemp("wf"))
+    p = snakemake(d, "--cores", "2", "--config", f"catalog={EXAMPLE}", "figures=False")
+    assert p.returncode == 0, p.stderr[-3000:]
+    return d
+
+
+def test_example_catalog_summary(example_run):
+    d = example_run
+    rows = {r["design"]: r for r in csv.DictReader(open(d / "outputs/summary.csv"))}
+    assert set(rows) == {"unit-fig5", "vase", "cone-sheet", "bistable-layer", "unreachable"}
+    assert {k: r["status"] for k, r in rows.items()} == {
+        "unit-fig5": "ok", "vase": "ok", "cone-sheet": "ok", "bistable-layer": "ok", "unreachable": "infeasible"}
+    assert "barrier 1e-05 is not reachable" in rows["unreachable"]["reason"]
+    assert rows["vase"]["layers"] == "3" and rows["vase"]["cells"] == "24"
+    assert float(rows["cone-sheet"]["max_ring_error"]) < 1e-12
+    assert rows["unit-fig5"]["reason"] == "bistable: two zero-energy states"
+    for r in rows.values():                                  # every listed file exists
+        for f in r["files"].split(";"):
+            assert (d / "outputs" / r["design"] / f).is_file(), (r["design"], f)
+
+
+def test_example_catalog_files_are_valid(example_run):
+    out = example_run / "outputs"
+    # design.json: the solved geometry with its checks
+    vase = json.loads((out / "vase/design.json").read_text())
+    assert vase["status"] == "ok" and all(c["passed"] for c in vase["checks"])
+    assert any(c.get("stage") == "fabrication" for c in vase["checks"])
+    # DXF: mm, perforated creases (the catalog default), outlines closed
+    doc = ezdxf.readfile(out / "vase/crease_pattern.dxf")
+    assert doc.header["$INSUNITS"] == 4
+    assert len(doc.modelspace().query('LINE[layer=="MOUNTAIN"]')) > 3 * 8 * 3
+    assert all(e.closed for e in doc.modelspace().query("LWPOLYLINE"))
+    # solids: the non-developable design gets a shell, the energy design asked for a truss
+    shell = trimesh.load(out / "vase/model.stl")
+    assert shell.is_volume and shell.euler_number == 0
+    truss = trimesh.load(out / "bistable-layer/model.stl")
+    assert truss.is_volume and 1 - truss.euler_number // 2 == 4 * 8 - 2 * 8 + 1     # genus E - V + 1: 32 bars, 16 joints
+    assert not (out / "cone-sheet/model.stl").exists()      # developable: no solid unless asked
+    # FOLD: isometric frames
+    fold = json.loads((out / "cone-sheet/pattern.fold").read_text())
+    e = np.array(fold["edges_vertices"])
+    flat, solid = np.array(fold["vertices_coords"]), np.array(fold["file_frames"][0]["vertices_coords"])
+    assert np.allclose(np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1),
+                       np.linalg.norm(solid[e[:, 0]] - solid[e[:, 1]], axis=1), rtol=1e-9)
+    # units: analysis only, no fabrication files
+    unit = json.loads((out / "unit-fig5/analysis.json").read_text())
+    assert unit["barrier"] == pytest.approx(0.00111076, rel=1e-5)
+    assert sorted(p.name for p in (out / "unit-fig5").iterdir()) == ["analysis.json", "landscape.png"]
+    # the infeasible design: a record and placeholders, nothing else
+    assert sorted(p.name for p in (out / "unreachable").iterdir()) == ["design.json", "fabrication.json",
+                                                                         "model.png", "pattern.png"]
+    # logs for every job
+    assert (out / "logs/solve_design/vase.log").read_text().startswith("vase: ok")
+
+
+class _Links(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.links, self.images, self.rows = [], [], 0
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "a":
+            self.links.append(a["href"])
+        elif tag == "img":
+            self.images.append(a["src"])
+        elif tag == "tr":
+            self.rows += 1
+
+
+def test_summary_page_links_and_thumbnails_resolve(example_run):
+    out = example_run / "outputs"
+    page = (out / "summary.html").read_text()
+    p = _Links()
+    p.feed(page)
+    assert p.rows == 1 + 5
+    assert len(p.images) == 5 and p.links
+    for href in p.links + p.images:
+        assert (out / href).is_file(), href
+    for src in p.images:                                       # real PNGs, not empty files
+        assert (out / src).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / src).stat().st_size > 2000
+    assert "1</b> infeasible" in page and "4</b> ok" in page
+
+
+def test_report(example_run):
+    p = snakemake(example_run, "--config", f"catalog={EXAMPLE}", "figures=False", "--report", "outputs/report.html")
+    assert p.returncode == 0, p.stderr[-3000:]
+    html = (example_run / "outputs/report.html").read_text(errors="replace")
+    assert len(html) > 100_000 and "Crease patterns" in html
+
+
+def test_rerun_has_nothing_to_do(example_run):
+    p = snakemake(example_run, "--cores", "2", "--config", f"catalog={EXAMPLE}", "figures=False", "--dry-run")
+    assert p.returncode == 0 and "Nothing to be done" in p.stdout + p.stderr
+
+
+def test_lint_reports_nothing():
+    p = snakemake(ROOT, "--lint")
+    assert p.returncode == 0 and "Congratulations, your workflow is in a good condition!" in p.stdout + p.stderr
+
+
+def test_default_catalog_dry_run_lists_every_paper_design(tmp_path):
+    d = copy_project(tmp_path)
+    p = snakemake(d, "--cores", "1", "--dry-run")
+    assert p.returncode == 0, p.stderr
+    paper = yaml.safe_load((ROOT / "config/catalogs/paper.yaml").read_text())["designs"]
+    for name, entry in paper.items():
+        rule = "analyze_unit" if entry["kind"] == "unit" else "fabricate_design"
+        assert f"outputs/{name}/" in p.stdout, name
+    assert "draw_figures" in p.stdout and "summarize" in p.stdout
+
+
+def test_slurm_profile_dry_run(tmp_path):
+    d = copy_project(tmp_path)
+    p = snakemake(d, "--workflow-profile", "workflow/profiles/slurm", "--dry-run")
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "fabricate_design" in p.stdout
+
+
+@pytest.mark.parametrize("entry, needle", [
+    ({"kind": "surface", "n": 8, "layers": "six", "surface": {"radius": "2", "z": [0, 1]}},
+     r"design 'bad': field 'layers': 'six' is not of type 'integer'"),
+    ({"kind": "surface", "n": 8, "layers": 2, "surface": {"radius": "2", "z": [0, 1]}, "colour": "red"},
+     r"design 'bad': field 'colour': unknown key"),
+    ({"kind": "energy", "n": 8}, r"design 'bad': field 'targets': missing"),
+    ({"kind": "unit", "n": 6, "a": 1, "b": 2, "c": 5}, r"design 'bad': field 'beta': missing"),
+])
+def test_invalid_entries_are_refused_before_any_job_runs(tmp_path, entry, needle):
+    d = copy_project(tmp_path)
+    catalog = {"designs": {"good": {"kind": "unit", "n": 6, "a": 1, "b": 2, "c": 5, "beta": 1.5}, "bad": entry}}
+    (d / "c.yaml").write_text(yaml.safe_dump(catalog))
+    p = snakemake(d, "--cores", "2", "--config", "catalog=c.yaml")
+    assert p.returncode != 0
+    assert re.search(needle, p.stderr + p.stdout), p.stderr[-2000:]
+    assert not (d / "outputs").exists() or not any((d / "outputs").rglob("*.json"))
+
+
+def test_malformed_catalog_and_config_are_refused(tmp_path):
+    d = copy_project(tmp_path)
+    (d / "c.yaml").write_text("designs: [1, 2]\n")
+    p = snakemake(d, "--cores", "1", "--config", "catalog=c.yaml")
+    assert p.returncode != 0 and "catalog 'c.yaml' is malformed" in p.stderr + p.stdout
+    p = snakemake(d, "--cores", "1", "--config", "catalog=missing.yaml")
+    assert p.returncode != 0 and "catalog 'missing.yaml' cannot be read" in p.stderr + p.stdout
+    p = snakemake(d, "--cores", "1", "--config", "figures=maybe")
+    assert p.returncode != 0 and "figures" in p.stderr + p.stdout
+
+
+def test_an_interrupted_run_leaves_no_complete_looking_file(tmp_path):
+    """Kill the whole run (snakemake and its job) in the middle of a fabrication job, then rerun."""
+    import os
+
+    d = copy_project(tmp_path)
+    big = {"designs": {"big": {"kind": "surface", "n": 40, "layers": 20,
+                               "surface": {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-5, 5]},
+                               "fabrication": {"scale_mm": 40, "sheet": [4000, 3000], "solid": "truss"}}}}
+    (d / "c.yaml").write_text(yaml.safe_dump(big))
+    args = ["snakemake", "--cores", "1", "--config", "catalog=c.yaml", "figures=False"]
+    proc = subprocess.Popen(args, cwd=d, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    log = d / "outputs/logs/fabricate_design/big.log"
+    deadline = time.time() + 120
+    while not log.exists() and time.time() < deadline:
+        time.sleep(0.1)
+    assert log.exists()
+    time.sleep(1.0)                                   # inside the job (it takes several seconds)
+    os.killpg(proc.pid, signal.SIGKILL)               # like a power cut: nobody cleans up
+    proc.wait(timeout=30)
+    out = d / "outputs/big"
+    json.loads((out / "design.json").read_text())     # the finished job's output is complete
+    finals = ("fabrication.json", "pattern.png", "model.png", "model.stl", "crease_pattern.dxf", "pattern.fold")
+    assert not [f for f in finals if (out / f).exists()]          # nothing of the killed job under a final name
+    # Snakemake's own handling: unlock, rerun; the killed job runs again and its debris is cleared
+    assert snakemake(d, "--unlock", "--config", "catalog=c.yaml", "figures=False").returncode == 0
+    p = snakemake(d, *args[1:])
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert all((out / f).exists() for f in finals)
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+    assert json.loads((out / "fabrication.json").read_text())["status"] == "ok"

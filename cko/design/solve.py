@@ -92,6 +92,9 @@ def solve(spec, method="auto") -> DesignResult:
     if method not in ("auto", "baseline"):
         raise SpecError(f"method must be 'auto' or 'baseline', got {method!r}")
     spec, base_dir = load_spec(spec)
+    if spec["kind"] == "unit":
+        raise SpecError(f"design {spec['name']!r}: field 'kind': a unit is analysed, not designed "
+                        "(use `cko analyze` or cko.analyze_unit)")
     if spec["kind"] == "energy":
         return _solve_energy(spec, method)
     return _solve_surface(spec, base_dir, method)

@@ -1,19 +1,35 @@
+# Units of section 2: stable states, classification, barrier and energy landscape.
+
+
 rule analyze_unit:
     output:
-        "outputs/units/{unit}.json",
+        analysis="outputs/{unit}/analysis.json",
+        landscape=report("outputs/{unit}/landscape.png", category="Units", labels={"unit": "{unit}"}),
     log:
         "outputs/logs/analyze_unit/{unit}.log",
     params:
-        unit=lambda wildcards: config["units"][wildcards.unit],
-    shell:
-        "cko analyze --json --n {params.unit[n]} --a {params.unit[a]} --b {params.unit[b]}"
-        " --c {params.unit[c]} --beta {params.unit[beta]} > {output} 2> {log}"
+        spec=lambda wildcards: ENTRIES[wildcards.unit],
+    resources:
+        runtime=10,
+        mem_mb=2000,
+    conda:
+        "../envs/cko.yaml"
+    script:
+        "../scripts/analyze_unit.py"
 
 
 rule draw_figures:
     output:
-        "outputs/figures/done.txt",
+        report(
+            expand("outputs/figures/{figure}.png", figure=FIGURES),
+            category="Paper figures",
+        ),
     log:
         "outputs/logs/draw_figures.log",
-    shell:
-        "cko figures --out outputs/figures > {output} 2> {log}"
+    resources:
+        runtime=20,
+        mem_mb=4000,
+    conda:
+        "../envs/cko.yaml"
+    script:
+        "../scripts/draw_figures.py"

@@ -1,0 +1,35 @@
+# Per design: solve (with its checks) -> fabricate.
+
+
+rule solve_design:
+    output:
+        "outputs/{design}/design.json",
+    log:
+        "outputs/logs/solve_design/{design}.log",
+    params:
+        spec=lambda wildcards: ENTRIES[wildcards.design],
+    resources:
+        runtime=10,
+        mem_mb=2000,
+    conda:
+        "../envs/cko.yaml"
+    script:
+        "../scripts/solve_design.py"
+
+
+rule fabricate_design:
+    input:
+        "outputs/{design}/design.json",
+    output:
+        record="outputs/{design}/fabrication.json",
+        pattern=report("outputs/{design}/pattern.png", category="Crease patterns", labels={"design": "{design}"}),
+        model=report("outputs/{design}/model.png", category="Models", labels={"design": "{design}"}),
+    log:
+        "outputs/logs/fabricate_design/{design}.log",
+    resources:
+        runtime=30,
+        mem_mb=4000,
+    conda:
+        "../envs/cko.yaml"
+    script:
+        "../scripts/fabricate_design.py"

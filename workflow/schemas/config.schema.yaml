@@ -1,0 +1,19 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: Configuration of the cko main workflow (config/config.yaml).
+type: object
+additionalProperties: false
+properties:
+  catalog:
+    description: a catalog file, or a list of them
+    oneOf:
+      - {type: string, minLength: 1}
+      - {type: array, items: {type: string, minLength: 1}, minItems: 1}
+  fabrication:
+    description: fabrication defaults under every catalog's own (keys of a spec's fabrication block)
+    type: object
+    default: {}
+  figures:
+    description: draw the figures 4-7 of the paper into outputs/figures
+    type: boolean
+    default: true
+required: [catalog]
