@@ -9,9 +9,12 @@ solved, with a message naming the design and the field.
 Examples
 --------
 >>> specs = catalog_specs({"defaults": {"n": 10, "fabrication": {"scale_mm": 5}},
-...                        "designs": {"u": {"kind": "unit", "n": 6, "a": 1, "b": 2, "c": 5, "beta": 1.5}}})
->>> specs["u"]["n"], specs["u"]["fabrication"]
-(6, {'scale_mm': 5})
+...                        "designs": {"u": {"kind": "unit", "n": 6, "a": 1, "b": 2, "c": 5, "beta": 1.5},
+...                                    "e": {"kind": "energy", "targets": [{"h1": 0.8, "barrier": 1e-3}]}}})
+>>> specs["u"]["n"], "fabrication" in specs["u"]          # units are never fabricated
+(6, False)
+>>> specs["e"]["n"], specs["e"]["fabrication"]
+(10, {'scale_mm': 5})
 """
 
 from __future__ import annotations

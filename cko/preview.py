@@ -32,8 +32,7 @@ def plot_pattern(pattern, path, *, dpi=150):
         PNG file to write.
     """
     W, H = pattern.sheet_mm
-    fig, axes = plt.subplots(1, pattern.sheets, figsize=(min(6.0 * pattern.sheets, 18.0), 6.0 * H / W + 0.6),
-                             squeeze=False)
+    fig, axes = plt.subplots(1, pattern.sheets, figsize=(min(6.0 * pattern.sheets, 18.0), 5.0), squeeze=False)
     for s, ax in enumerate(axes[0]):
         ax.add_patch(plt.Rectangle((0, 0), W, H, fill=False, lw=0.6, ls=":", color="0.5"))
         for p in (p for p in pattern.pieces if p.sheet == s):
@@ -46,15 +45,20 @@ def plot_pattern(pattern, path, *, dpi=150):
             for lb in p.labels:
                 ax.text(*lb.xy, lb.text, fontsize=max(2.0, 1.2 * lb.height), rotation=lb.angle,
                         ha="center", va="center", color=PREVIEW_COLOURS["notes"])
-        ax.set_xlim(-0.02 * W, 1.02 * W)
-        ax.set_ylim(-0.02 * H, 1.02 * H)
+        # zoom to what is on the sheet (the dotted frame is the sheet, when in view)
+        mine = [p.outline().bounds for p in pattern.pieces if p.sheet == s]
+        lo = np.min([b[:2] for b in mine], axis=0) if mine else np.zeros(2)
+        hi = np.max([b[2:] for b in mine], axis=0) if mine else np.array([W, H])
+        pad = 0.04 * max(hi - lo)
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
         ax.set_aspect("equal")
         ax.set_title(f"sheet {s + 1} of {pattern.sheets} ({W:g} x {H:g} mm)", fontsize=9)
         ax.tick_params(labelsize=7)
         ax.set_xlabel("mm", fontsize=7)
     fig.suptitle("crease pattern: mountain red, valley blue, cut black", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -71,9 +75,14 @@ def plot_model(t, path, *, scale_mm=1.0, dpi=150):
         tris = mesh.vertices[mesh.faces] * scale_mm
         nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
         nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+        elev, azim = np.radians(15.0), np.radians(-60.0)
+        view = np.array([np.cos(elev) * np.cos(azim), np.cos(elev) * np.sin(azim), np.sin(elev)])
         shade = 0.35 + 0.6 * np.clip(nrm @ np.array([0.4, -0.5, 0.75]), 0, 1)
         colours = plt.cm.Oranges(0.25 + 0.5 * shade)
+        inside = nrm @ view < 0                             # faces seen from inside the tube: grey
+        colours[inside] = plt.cm.Greys(0.35 + 0.3 * shade[inside])
         ax.add_collection3d(Poly3DCollection(tris, facecolors=colours, edgecolors="0.25", linewidths=0.2))
+        ax.view_init(elev=np.degrees(elev), azim=np.degrees(azim))
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_zlim(lo[2], hi[2])

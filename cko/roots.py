@@ -10,8 +10,6 @@ bracket: no blind Newton, no initial guess.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
-from scipy.optimize.elementwise import find_root
 
 from .tolerances import ROOT_XRTOL
 
@@ -32,6 +30,9 @@ def bracketed_root(f, lo, hi, args=(), vectorized=False):
     x : ndarray
         Roots, same shape as ``lo``.
     """
+    from scipy.optimize import brentq                     # imported on use: 0.4 s that fabrication jobs skip
+    from scipy.optimize.elementwise import find_root
+
     lo, hi = np.broadcast_arrays(np.asarray(lo, float), np.asarray(hi, float))
     if lo.size == 0:
         return np.empty(lo.shape)

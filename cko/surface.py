@@ -12,8 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
-from scipy.spatial import cKDTree
 
 from .errors import SpecError
 from .expr import compile_expression
@@ -112,6 +110,8 @@ class TargetSurface:
             return self._refined_distance(np.asarray(rho, float), np.asarray(z, float))
         R, Z = self.samples()
         if "tree" not in self._cache:
+            from scipy.spatial import cKDTree        # scipy imported on use: fabrication jobs skip it
+
             self._cache["tree"] = cKDTree(np.c_[R, Z])
         P = np.stack([np.ravel(rho), np.ravel(z)], axis=-1)
         _, k = self._cache["tree"].query(P)
@@ -130,6 +130,8 @@ class TargetSurface:
         R, Z = self.samples()
         P = np.stack([np.ravel(rho), np.ravel(z)], axis=-1)
         if "tree" not in self._cache:
+            from scipy.spatial import cKDTree        # scipy imported on use: fabrication jobs skip it
+
             self._cache["tree"] = cKDTree(np.c_[R, Z])
         _, k = self._cache["tree"].query(P)
         lo = Z[np.clip(k - 1, 0, len(Z) - 1)]
@@ -177,6 +179,8 @@ def _implicit_radius(g, lo, hi, field):
         if "spline" not in guide:
             zs = np.linspace(np.min(flat), np.max(flat), 2049) if flat.size > 2049 else np.unique(flat)
             if zs.size >= 2:
+                from scipy.interpolate import PchipInterpolator
+
                 guide["spline"] = PchipInterpolator(zs, scan(zs))
                 guide["z"] = (zs[0], zs[-1])
             else:
@@ -215,5 +219,7 @@ def _profile_radius(path, base_dir, z1, z2, field):
         raise SpecError(f"{field}: {path!r} needs at least two rows with finite values and strictly increasing z")
     if z1 < z[0] or z2 > z[-1]:
         raise SpecError(f"{field}: the table covers z in [{z[0]:g}, {z[-1]:g}], not the requested [{z1:g}, {z2:g}]")
+    from scipy.interpolate import PchipInterpolator
+
     spline = PchipInterpolator(z, r)
     return spline, f"profile {path}"

@@ -24,6 +24,11 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = "config/catalogs/example.yaml"
+#: The README's workflow commands, run here exactly as written there (tests/test_readme.py checks).
+EXAMPLE_RUN = f"snakemake --cores 2 --config catalog={EXAMPLE}"
+REPORT = "snakemake --report outputs/report.html"
+SLURM_DRY_RUN = "snakemake --workflow-profile workflow/profiles/slurm --dry-run"
+MAIN_JOB = "snakemake --cores 2"
 
 
 def copy_project(tmp_path):
@@ -40,7 +45,7 @@ def snakemake(d, *args, timeout=600):
 @pytest.fixture(scope="module")
 def example_run(tmp_path_factory):
     d = copy_project(tmp_path_factory.mktemp("wf"))
-    p = snakemake(d, "--cores", "2", "--config", f"catalog={EXAMPLE}", "figures=False")
+    p = snakemake(d, *EXAMPLE_RUN.split()[1:])
     assert p.returncode == 0, p.stderr[-3000:]
     return d
 
@@ -124,14 +129,14 @@ def test_summary_page_links_and_thumbnails_resolve(example_run):
 
 
 def test_report(example_run):
-    p = snakemake(example_run, "--config", f"catalog={EXAMPLE}", "figures=False", "--report", "outputs/report.html")
+    p = snakemake(example_run, *REPORT.split()[1:], "--config", f"catalog={EXAMPLE}")
     assert p.returncode == 0, p.stderr[-3000:]
     html = (example_run / "outputs/report.html").read_text(errors="replace")
     assert len(html) > 100_000 and "Crease patterns" in html
 
 
 def test_rerun_has_nothing_to_do(example_run):
-    p = snakemake(example_run, "--cores", "2", "--config", f"catalog={EXAMPLE}", "figures=False", "--dry-run")
+    p = snakemake(example_run, *EXAMPLE_RUN.split()[1:], "--dry-run")
     assert p.returncode == 0 and "Nothing to be done" in p.stdout + p.stderr
 
 
@@ -140,20 +145,27 @@ def test_lint_reports_nothing():
     assert p.returncode == 0 and "Congratulations, your workflow is in a good condition!" in p.stdout + p.stderr
 
 
-def test_default_catalog_dry_run_lists_every_paper_design(tmp_path):
+def test_main_job_runs_the_paper_catalog(tmp_path):
     d = copy_project(tmp_path)
-    p = snakemake(d, "--cores", "1", "--dry-run")
-    assert p.returncode == 0, p.stderr
+    p = snakemake(d, *MAIN_JOB.split()[1:])
+    assert p.returncode == 0, p.stderr[-3000:]
     paper = yaml.safe_load((ROOT / "config/catalogs/paper.yaml").read_text())["designs"]
+    rows = {r["design"]: r for r in csv.DictReader(open(d / "outputs/summary.csv"))}
+    assert list(rows) == list(paper)                                   # catalog order
+    assert {k for k, r in rows.items() if r["status"] != "ok"} == {"fig12b-trilayer-n10"}
+    assert rows["fig12b-trilayer-n10"]["status"] == "infeasible"
     for name, entry in paper.items():
-        rule = "analyze_unit" if entry["kind"] == "unit" else "fabricate_design"
-        assert f"outputs/{name}/" in p.stdout, name
-    assert "draw_figures" in p.stdout and "summarize" in p.stdout
+        assert (d / "outputs" / name / ("analysis.json" if entry["kind"] == "unit" else "fabrication.json")).exists()
+    fig5 = json.loads((d / "outputs/fig5-unit/analysis.json").read_text())
+    assert fig5["classification"] == "bistable: two zero-energy states"
+    fig3b = json.loads((d / "outputs/fig3b-flat-foldable/analysis.json").read_text())
+    assert fig3b["case"] == "1" and fig3b["flags"]["flat_foldable"]
+    assert len(list((d / "outputs/figures").glob("*.png"))) == 4
 
 
 def test_slurm_profile_dry_run(tmp_path):
     d = copy_project(tmp_path)
-    p = snakemake(d, "--workflow-profile", "workflow/profiles/slurm", "--dry-run")
+    p = snakemake(d, *SLURM_DRY_RUN.split()[1:])
     assert p.returncode == 0, p.stderr[-3000:]
     assert "fabricate_design" in p.stdout
 

@@ -20,7 +20,6 @@ the project's own solvers measure geometric distance instead).
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..energy import energy_bar
 from ..tessellation import Tessellation
@@ -55,6 +54,8 @@ def _state_constraints(n, b, c, beta, phi1, phi2, h1, h2):
 
 
 def _run(fun, x0, constraints, bounds=None):
+    from scipy.optimize import minimize
+
     res = minimize(fun, x0, method="SLSQP", constraints=constraints, bounds=bounds, options=_OPTIONS)
     return res.x, res
 

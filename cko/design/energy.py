@@ -23,7 +23,6 @@ from __future__ import annotations
 
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..roots import bracketed_root
 
@@ -142,6 +141,8 @@ def first_layer_branches(n, h1, h2, barrier):
     hi = P_min * 2.0
     while slack(hi) > 0:
         hi *= 2.0
+    from scipy.optimize import brentq
+
     P_max = brentq(slack, P_min, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps)
     t = np.linspace(0.0, 1.0, SCAN_POINTS)
     grid = P_min + (P_max - P_min) * (0.5 - 0.5 * np.cos(np.pi * t))     # dense at both ends

@@ -52,8 +52,8 @@ def load_entries():
 
 
 ENTRIES = load_entries()
-UNITS = sorted(k for k, v in ENTRIES.items() if v["kind"] == "unit")
-DESIGNS = sorted(k for k, v in ENTRIES.items() if v["kind"] != "unit")
+UNITS = [k for k, v in ENTRIES.items() if v["kind"] == "unit"]        # catalog order
+DESIGNS = [k for k, v in ENTRIES.items() if v["kind"] != "unit"]
 
 
 def _alternatives(names):

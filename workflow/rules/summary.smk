@@ -11,7 +11,7 @@ rule summarize:
     log:
         "outputs/logs/summarize.log",
     params:
-        names=DESIGNS + UNITS,
+        names=list(ENTRIES),
     resources:
         runtime=5,
         mem_mb=1000,
