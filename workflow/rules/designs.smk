@@ -6,6 +6,8 @@ rule solve_design:
         "outputs/{design}/design.json",
     log:
         "outputs/logs/solve_design/{design}.log",
+    benchmark:
+        "outputs/benchmarks/solve_design/{design}.tsv"
     params:
         spec=lambda wildcards: ENTRIES[wildcards.design],
     resources:
@@ -26,6 +28,8 @@ rule fabricate_design:
         model=report("outputs/{design}/model.png", category="Models", labels={"design": "{design}"}),
     log:
         "outputs/logs/fabricate_design/{design}.log",
+    benchmark:
+        "outputs/benchmarks/fabricate_design/{design}.tsv"
     resources:
         runtime=30,
         mem_mb=4000,

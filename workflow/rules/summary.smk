@@ -10,6 +10,8 @@ rule summarize:
         html="outputs/summary.html",
     log:
         "outputs/logs/summarize.log",
+    benchmark:
+        "outputs/benchmarks/summarize.tsv"
     params:
         names=list(ENTRIES),
     resources:

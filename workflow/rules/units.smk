@@ -7,6 +7,8 @@ rule analyze_unit:
         landscape=report("outputs/{unit}/landscape.png", category="Units", labels={"unit": "{unit}"}),
     log:
         "outputs/logs/analyze_unit/{unit}.log",
+    benchmark:
+        "outputs/benchmarks/analyze_unit/{unit}.tsv"
     params:
         spec=lambda wildcards: ENTRIES[wildcards.unit],
     resources:
@@ -26,6 +28,8 @@ rule draw_figures:
         ),
     log:
         "outputs/logs/draw_figures.log",
+    benchmark:
+        "outputs/benchmarks/draw_figures.tsv"
     resources:
         runtime=20,
         mem_mb=4000,

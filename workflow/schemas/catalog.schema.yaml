@@ -14,6 +14,6 @@ properties:
     minProperties: 1
     propertyNames:
       pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"
-      not: {enum: [logs, figures, summary.csv, summary.html, report.html]}
+      not: {enum: [logs, benchmarks, figures, summary.csv, summary.html, report.html]}
     additionalProperties: {type: object}
 required: [designs]
