@@ -131,3 +131,12 @@ SOLID_BBOX_ATOL_MM = 1e-6
 #: volume), so 3 % is six standard errors; a wrong thickness, a lost group of
 #: panels or a filled cavity moves the volume by far more.
 SOLID_VOLUME_RTOL = 0.03
+
+#: Two skin edges of a solid's facet prisms (shell panels, hinged webs) that
+#: pass within this fraction of the prisms' half thickness of each other
+#: cross (``cko.solid``), and a crossing point covered by no other part
+#: deeper than this is on the surface, where the union would touch itself:
+#: rotational symmetry makes the skin edges along a ring cross exactly.
+#: 1e-3 of a half thickness (0.6 um for 1.2 mm panels) is far above double
+#: rounding and above the float32 rounding of an STL file (~1e-5 mm at 100 mm).
+SOLID_SKIN_CROSSING_RTOL = 1e-3

@@ -17,15 +17,16 @@ import manifold3d as m3
 import numpy as np
 import trimesh
 
+from .. import tolerances as tol
 from ..errors import FabricationError, VerificationError
 from ..mesh import FacetMesh
-from .facets import _end_slab, _facets, _vertex_joint_points
+from .facets import _end_slab, _facets, _skin_chamfers, _vertex_joint_points
 from .hinged import _hinged_parts
 from .manifolds import _hulls, _ok, _trim, _union
 from .options import PANEL_OVERHANG, Solid, SolidOptions
 from .truss import _bar, _bar_circles, _bar_frames, _truss_manifold, _truss_radii
 from .verify import _checks
-from .volume import _hulls_of, _prismatoids
+from .volume import _part_groups
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ class _Plan:
     joints: list                    # shell, hinged: point sets of the vertex joints
     slab: tuple | None              # shell, hinged: the solid is cut to z0 <= z <= z1 (flat ends)
     volume_upper: float             # sum of the parts' volumes, mm^3
+    cut: dict                       # shell, hinged: prismatoid index -> corner points of the prism with cut corners
 
 
 def _plan(mesh, scale_mm, options):
@@ -62,19 +64,22 @@ def _plan(mesh, scale_mm, options):
             (pb, pt), (wb, wt) = _hinged_parts(fc, opt)
             bottom, top, n_panels, half = np.concatenate([pb, wb]), np.concatenate([pt, wt]), len(pb), opt.web_mm / 2
         joints = _vertex_joint_points(V, np.asarray(mesh.faces), fc.normal, half)
-        upper = float(_prismatoids(bottom, top).volumes.sum())
-        if joints:
-            upper += float(_hulls_of(joints).volumes.sum())
+        slab = _end_slab(mesh, scale_mm)
+        first = 0 if opt.mode == "shell" else n_panels            # the facet prisms: shell panels, hinged webs
+        uncut = _part_groups(bottom, top, {}, joints)
+        cut = _skin_chamfers(bottom, top, np.asarray(mesh.faces), first, half, uncut, slab,
+                             tol.SOLID_SKIN_CROSSING_RTOL * half)
+        upper = float(sum(g.volumes.sum() for g in (_part_groups(bottom, top, cut, joints) if cut else uncut)))
         reach = opt.thickness_mm / 2 if opt.mode == "shell" else math.hypot(opt.thickness_mm / 2,
                                                                              PANEL_OVERHANG * opt.web_mm)
-        return _Plan(opt, 1 - chi, reach, bottom, top, n_panels, joints, _end_slab(mesh, scale_mm), upper)
+        return _Plan(opt, 1 - chi, reach, bottom, top, n_panels, joints, slab, upper, cut)
     rb, rj = _truss_radii(fc, V, E, opt)
     opt = SolidOptions(mode="truss", thickness_mm=opt.thickness_mm, gap_mm=opt.gap_mm, web_mm=opt.web_mm,
                        bar_radius_mm=rb, joint_radius_mm=rj, segments=opt.segments)
     L = np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)
     bars = 0.5 * opt.segments * rb ** 2 * math.sin(2 * math.pi / opt.segments) * float(np.sum(L))
     joints = float(_ok(m3.Manifold.sphere(rj, opt.segments), "joint template").volume()) * len(V)
-    return _Plan(opt, len(E) - len(V) + 1, max(rb, rj), None, None, 0, [], None, bars + joints)
+    return _Plan(opt, len(E) - len(V) + 1, max(rb, rj), None, None, 0, [], None, bars + joints, {})
 
 
 def _volume_lower_bound(plan, parts):
@@ -111,7 +116,10 @@ def resolve_options(mesh: FacetMesh, *, scale_mm, options: SolidOptions = SolidO
 def _parts(plan, mesh, scale_mm):
     opt = plan.options
     if opt.mode in ("shell", "hinged"):
-        prisms = _hulls(plan.bottom, plan.top, "panel" if opt.mode == "shell" else "panel or web")
+        what = "panel" if opt.mode == "shell" else "panel or web"
+        prisms = _hulls(plan.bottom, plan.top, what)
+        for i, pts in plan.cut.items():
+            prisms[i] = _ok(m3.Manifold.hull_points(np.ascontiguousarray(pts)), f"{what} {i} (corners cut)")
         joints = [_ok(m3.Manifold.hull_points(np.ascontiguousarray(p)), f"joint {i}")
                   for i, p in enumerate(plan.joints)]
         out = {"panels": prisms[:plan.n_panels], "joints": joints}

@@ -146,3 +146,190 @@ def _end_slab(mesh, scale_mm):
     if np.all((np.abs(zb - z0) <= eps) | (np.abs(zb - z1) <= eps)) and z1 - z0 > eps:
         return z0, z1
     return None
+
+
+def _skin_edge_crossings(X, F, tol):
+    """Pairs of skin edges of the facet prisms that meet at a point inside both: every vertex, every side.
+
+    ``X (2, F, 3, 3)``: the prisms' skins (side -1 then side +1), corner
+    ``k`` of skin ``s`` of prism ``f`` at ``X[s, f, k]``.  The skin edges of
+    two prisms that share a vertex are tested pairwise (the lines' closest
+    points, at most ``tol`` apart and at least ``tol`` inside both
+    segments).  Returns ``(lips (C, 2, 5) int, d (C, 2), length (C, 2),
+    point (C, 3))``: per crossing and per prism, ``(prism, corner at the
+    vertex, far corner, side 0/1, 0)``, the distance from the corner to the
+    crossing along the edge, the edge's length, and the crossing point.
+    """
+    flat = F.ravel()
+    order = np.argsort(flat, kind="stable")
+    count = np.bincount(flat)
+    start = np.cumsum(count) - count
+    lips, ds, ls, pts = [], [], [], []
+    for c in np.unique(count[count >= 2]):
+        verts = np.flatnonzero(count == c)
+        groups = order[start[verts][:, None] + np.arange(c)]            # (nv, c) indices into F.ravel()
+        ia, ib = np.triu_indices(c, 1)
+        qa, qb = groups[:, ia].ravel(), groups[:, ib].ravel()
+        fa, ka, fb, kb = qa // 3, qa % 3, qb // 3, qb % 3
+        for s in (0, 1):
+            for oa in (1, 2):
+                for ob in (1, 2):
+                    ja, jb = (ka + oa) % 3, (kb + ob) % 3
+                    A0, B0 = X[s, fa, ka], X[s, fb, kb]
+                    Da, Db = X[s, fa, ja] - A0, X[s, fb, jb] - B0
+                    r = A0 - B0
+                    a, b, e = (np.einsum("ix,ix->i", u, w) for u, w in ((Da, Da), (Da, Db), (Db, Db)))
+                    cc, ff = np.einsum("ix,ix->i", Da, r), np.einsum("ix,ix->i", Db, r)
+                    den = a * e - b * b
+                    ok = den > 1e-12 * a * e                            # not parallel
+                    den = np.where(ok, den, 1.0)
+                    sa, sb = (b * ff - cc * e) / den, (a * ff - b * cc) / den
+                    La, Lb = np.sqrt(a), np.sqrt(e)
+                    pa, pb = A0 + sa[:, None] * Da, B0 + sb[:, None] * Db
+                    gap = np.linalg.norm(pa - pb, axis=1)
+                    hit = ok & (gap <= tol) & (sa * La >= tol) & ((1 - sa) * La >= tol) \
+                        & (sb * Lb >= tol) & ((1 - sb) * Lb >= tol)
+                    if not np.any(hit):
+                        continue
+                    h = np.flatnonzero(hit)
+                    zero = np.zeros(len(h), int)
+                    lips.append(np.stack([np.stack([fa[h], ka[h], ja[h], zero + s, zero], axis=1),
+                                          np.stack([fb[h], kb[h], jb[h], zero + s, zero], axis=1)], axis=1))
+                    ds.append(np.stack([sa[h] * La[h], sb[h] * Lb[h]], axis=1))
+                    ls.append(np.stack([La[h], Lb[h]], axis=1))
+                    pts.append(0.5 * (pa[h] + pb[h]))
+    if not lips:
+        return np.zeros((0, 2, 5), int), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 3))
+    return np.concatenate(lips), np.concatenate(ds), np.concatenate(ls), np.concatenate(pts)
+
+
+def _chamfer_points(X, f, corners):
+    """Corners of prism ``f`` (skins ``X (2, F, 3, 3)``) with the given corners cut off.
+
+    ``corners``: ``{(side, k): (lam (3,), mu)}``; the corner ``X[side, f, k]``
+    is replaced by the points at ``lam[j]`` along its skin edges towards
+    ``X[side, f, j]`` and at ``mu`` along the prism's side edge towards the
+    other skin.
+    """
+    out = []
+    for s in (0, 1):
+        for k in range(3):
+            c = X[s, f, k]
+            if (s, k) not in corners:
+                out.append(c)
+                continue
+            lam, mu = corners[s, k]
+            for j in range(3):
+                if j != k:
+                    u = X[s, f, j] - c
+                    out.append(c + lam[j] * u / np.linalg.norm(u))
+            u = X[1 - s, f, k] - c
+            out.append(c + mu * u / np.linalg.norm(u))
+    return np.array(out)
+
+
+
+def _bounds(cvx):
+    """Bounding boxes ``(lo, hi) (G, 3)`` of the parts of a ``_Convex`` (padding tetrahedra left out)."""
+    corners = cvx.tets.reshape(len(cvx.offsets), -1, 3)
+    live = np.repeat(cvx.tet_volumes > 0, 4, axis=1)[..., None]
+    return np.where(live, corners, np.inf).min(axis=1), np.where(live, corners, -np.inf).max(axis=1)
+
+
+def _depths(points, cvx):
+    """``(i, j, depth)``: point ``i`` lies in the bounding box of part ``j`` of ``cvx``, at ``depth`` inside it
+    (mm, the distance to the nearest face plane; negative outside)."""
+    from scipy.spatial import cKDTree
+
+    lo, hi = _bounds(cvx)
+    centre, radius = (lo + hi) / 2, np.linalg.norm(hi - lo, axis=1) / 2
+    near = cKDTree(points).query_ball_point(centre, radius)            # per part: the points near it
+    j = np.repeat(np.arange(len(centre)), [len(c) for c in near])
+    i = np.concatenate([np.asarray(c, int) for c in near]) if len(j) else np.zeros(0, int)
+    inside = np.all((points[i] >= lo[j]) & (points[i] <= hi[j]), axis=1)
+    i, j = i[inside], j[inside]
+    return i, j, _depth_in(cvx, j, points[i])
+
+
+def _depth_in(cvx, j, x):
+    """Depth of each point ``x[k]`` inside part ``j[k]`` of ``cvx``, mm (negative outside)."""
+    return np.min(cvx.offsets[j] - np.einsum("kpx,kx->kp", cvx.normals[j], x), axis=1)
+
+
+def _skin_chamfers(bottom, top, F, first, half, groups, slab, tol):
+    """Corners of the facet prisms ``first .. first + len(F)`` to cut off where their skin edges cross.
+
+    ``bottom, top (G, 3, 3)``: every prism of the solid (shell: the panels;
+    hinged: the panels, then the webs, the facet prisms); ``groups``: the
+    solid's parts as ``_Convex`` groups, the prisms (in that order) first;
+    ``slab``: the end cut or None.  A crossing of two skin edges
+    (:func:`_skin_edge_crossings`) that no other part covers deeper than
+    ``tol`` and that the end cut keeps is on the surface; it is resolved by
+    cutting both prisms' corners back past it (:func:`_chamfer_points`):
+    along the crossing edge to ``d + min(half, L - d) / 2`` (``d`` the
+    crossing's distance from the corner, ``L`` the edge's length), along
+    the corner's other skin edge as far (at most half of it), along the
+    side edge ``half / 2``.  A cut corner can uncover another crossing, so
+    the test is repeated until every crossing is covered, cut away from
+    one of its prisms or outside the end cut.
+
+    Returns ``{prism index: (n, 3) corner points}`` of the prisms with cut corners.
+    """
+    from ..errors import VerificationError
+    from .volume import _hulls_of
+
+    nf = len(F)
+    X = np.stack([bottom[first:first + nf], top[first:first + nf]])
+    lips, d, L, p = _skin_edge_crossings(X, F, tol)
+    if slab is not None:
+        keep = (p[:, 2] >= slab[0] - tol) & (p[:, 2] <= slab[1] + tol)
+        lips, d, L, p = lips[keep], d[keep], L[keep], p[keep]
+    if len(p) == 0:
+        return {}
+    pairs = [_depths(p, g) for g in groups]
+    need = {}                                     # (facet, side, corner) -> (3,) length to cut along each skin edge
+    cut = {}
+    for _ in range(8):
+        cover = np.full(len(p), -np.inf)
+        for gi, (i, j, dep) in enumerate(pairs):
+            keep = np.ones(len(j), bool) if gi else ~np.isin(j - first, list(cut))
+            np.maximum.at(cover, i[keep], dep[keep])
+        todo = cover <= tol
+        if cut:
+            order = sorted(cut)
+            hulls = _hulls_of([cut[f] for f in order])
+            cover_cut = _depths(p, hulls)
+            np.maximum.at(cover, cover_cut[0], cover_cut[2])
+            todo = cover <= tol
+            slot = {f: k for k, f in enumerate(order)}
+            for side in (0, 1):                   # already cut away from one of the two prisms
+                f = lips[:, side, 0]
+                has = todo & np.isin(f, order)
+                if np.any(has):
+                    k = np.array([slot[int(v)] for v in f[has]])
+                    todo[np.flatnonzero(has)[_depth_in(hulls, k, p[has]) < -tol]] = False
+        if not np.any(todo):
+            return {first + f: pts for f, pts in cut.items()}
+        for i in np.flatnonzero(todo):
+            for side in (0, 1):
+                f, k, j, s = (int(v) for v in lips[i, side, :4])
+                lam = need.setdefault((f, s, k), np.zeros(3))
+                lam[j] = max(lam[j], d[i, side] + 0.5 * min(half, L[i, side] - d[i, side]))
+        cut = {f: _chamfer_points(X, f, _corner_cuts(X, f, need, half)) for f in {key[0] for key in need}}
+    raise VerificationError(f"{int(np.sum(todo))} crossings of the facet prisms' skin edges on the surface "
+                            "could not be cut away")
+
+
+def _corner_cuts(X, f, need, half):
+    """The corner cuts of prism ``f`` for :func:`_chamfer_points` from the lengths needed along its skin edges."""
+    out = {}
+    for (g, s, k), lam in need.items():
+        if g != f:
+            continue
+        lam = lam.copy()
+        top = lam.max()
+        for j in range(3):
+            if j != k and lam[j] == 0:
+                lam[j] = min(top, 0.5 * np.linalg.norm(X[s, f, j] - X[s, f, k]))
+        out[s, k] = (lam, 0.5 * half)
+    return out

@@ -62,6 +62,17 @@ def _hulls_of(point_sets):
     return _Convex(nrm, off, tets, tv)
 
 
+def _part_groups(bottom, top, cut, joints):
+    """The shell's or hinge's parts as quadrature groups: the prismatoids, the prisms with cut corners, the joints."""
+    plain = np.setdiff1d(np.arange(len(bottom)), list(cut))
+    groups = [_prismatoids(bottom[plain], top[plain])]
+    if cut:
+        groups.append(_hulls_of([cut[i] for i in sorted(cut)]))
+    if joints:
+        groups.append(_hulls_of(joints))
+    return groups
+
+
 def _union_volume_quadrature(groups, slab=None, samples=_VOLUME_SAMPLES, seed=0):
     """Volume of a union of convex parts (optionally cut to ``z0 <= z <= z1``), by Monte Carlo, mm^3.
 
