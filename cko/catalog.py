@@ -22,10 +22,8 @@ from __future__ import annotations
 import copy
 import os
 
-import yaml
-
 from .errors import SpecError
-from .spec import validate_spec
+from .spec import read_yaml, validate_spec
 
 __all__ = ["merge_defaults", "catalog_specs", "load_catalogs"]
 
@@ -88,15 +86,7 @@ def load_catalogs(paths, *, defaults=None):
         paths = [paths]
     out = {}
     for path in paths:
-        try:
-            with open(path) as f:
-                data = yaml.safe_load(f)
-        except OSError as exc:
-            raise SpecError(f"catalog {os.fspath(path)!r}: cannot read it: {exc.strerror}") from None
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            raise SpecError(f"catalog {os.fspath(path)!r}: not valid YAML"
-                            + (f" at line {mark.line + 1}" if mark else "")) from None
+        data = read_yaml(path, f"catalog {os.fspath(path)!r}")
         specs = catalog_specs(data, source=f"catalog {os.fspath(path)!r}", defaults=defaults)
         clash = set(specs) & set(out)
         if clash:

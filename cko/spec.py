@@ -16,7 +16,7 @@ import yaml
 
 from .errors import SpecError
 
-__all__ = ["SCHEMA_PATH", "schema", "load_spec", "validate_spec"]
+__all__ = ["SCHEMA_PATH", "schema", "load_spec", "read_yaml", "validate_spec"]
 
 SCHEMA_PATH = str(resources.files("cko") / "schemas" / "design.schema.json")
 
@@ -65,6 +65,18 @@ def validate_spec(spec: dict, *, name=None):
     return out
 
 
+def read_yaml(path, label, unreadable="cannot read it"):
+    """Parse a YAML file; :class:`SpecError` ``"<label>: <unreadable>: <reason>"`` or ``"not valid YAML at line k"``."""
+    try:
+        with open(path) as f:
+            return yaml.safe_load(f)
+    except OSError as exc:
+        raise SpecError(f"{label}: {unreadable}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise SpecError(f"{label}: not valid YAML" + (f" at line {mark.line + 1}" if mark else "")) from None
+
+
 def load_spec(spec, *, name=None):
     """A validated spec from a dict or a YAML/JSON file path.
 
@@ -76,14 +88,6 @@ def load_spec(spec, *, name=None):
     """
     if isinstance(spec, (str, os.PathLike)):
         path = os.fspath(spec)
-        try:
-            with open(path) as f:
-                data = yaml.safe_load(f)
-        except OSError as exc:
-            raise SpecError(f"design {name or path!r}: cannot read the spec file: {exc.strerror}") from None
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark else ""
-            raise SpecError(f"design {name or path!r}: not valid YAML{where}") from None
+        data = read_yaml(path, f"design {name or path!r}", "cannot read the spec file")
         return validate_spec(data, name=name or os.path.basename(path)), os.path.dirname(os.path.abspath(path))
     return validate_spec(spec, name=name), os.getcwd()
