@@ -14,9 +14,11 @@ import manifold3d as m3
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial import ConvexHull
 
 import cko
 import cko.solid.files
+from common import PAPER_DESIGNS, random_tessellation
 from cko import tolerances as tol
 from cko.errors import FabricationError, VerificationError
 from cko.mesh import facet_mesh
@@ -303,6 +305,107 @@ def test_folded_flat_state_builds_a_shell_and_refuses_a_truss():
         make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="truss"))
     with pytest.raises(FabricationError, match="'gap_mm'.*creases folded up to 180.0 deg"):
         make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="hinged"))
+
+
+# ---------------------------------------------------------------------------- skin edges crossing on the surface
+def _depth(points, part):
+    """Depth of points inside a convex manifold (distance to its nearest face plane; negative outside), mm."""
+    eq = ConvexHull(np.asarray(part.to_mesh64().vert_properties)[:, :3]).equations
+    return -np.max(np.asarray(points) @ eq[:, :3].T + eq[:, 3], axis=1)
+
+
+def _ring_skin_crossings(mesh, scale, ring, n, half):
+    """Where the inner skins (``-half`` along the normal) of two facets on one side of ring ``ring`` cross
+    along the ring: ``(v, face_1, face_2, gap, point)`` per vertex of the ring and side, from the mesh alone."""
+    V, F = mesh.vertices * scale, mesh.faces
+    nrm = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    level = F // n
+    out = []
+    for other in (ring - 1, ring + 1):
+        sides = [f for f in range(len(F)) if sorted(level[f]) in ([ring, ring, other], [other, ring, ring])]
+        for v in range(ring * n, ring * n + n):
+            (f1, f2) = [f for f in sides if v in F[f]]
+            segs = []
+            for f in (f1, f2):
+                u = next(w for w in F[f] if w != v and w // n == ring)
+                segs.append((V[v] - half * nrm[f], V[u] - V[v]))
+            (a, da), (b, db) = segs
+            # closest points of the two lines: a + s da = b + t db
+            st = np.linalg.lstsq(np.stack([da, -db], axis=1), b - a, rcond=None)[0]
+            pa, pb = a + st[0] * da, b + st[1] * db
+            assert 0 < st[0] < 1 and 0 < st[1] < 1
+            out.append((v, f1, f2, np.linalg.norm(pa - pb), (pa + pb) / 2))
+    return out
+
+
+@pytest.mark.parametrize("mode", ["shell", "hinged"])
+def test_skin_edges_crossing_on_the_surface_are_cut_away(mode):
+    # fig12b (energy trilayer, n = 8) at 40 mm: ring 2 folds by 4 degrees only, and the other way than ring 1,
+    # so the wall's inner side is the crease's convex side there.  The inner skin edges of the two panels
+    # (hinged: webs) on each side of a ring vertex lie in one plane (rotational symmetry) and cross exactly,
+    # at a point no other part reaches: the union touched itself there (1 or 2 shared vertices).
+    mesh = facet_mesh(cko.solve(PAPER_DESIGNS["fig12b"]).tessellation)
+    scale, opt = 40.0, SolidOptions(mode=mode)
+    t, half = opt.thickness_mm, (opt.thickness_mm if mode == "shell" else opt.web_mm) / 2
+    crossings = _ring_skin_crossings(mesh, scale, 2, 8, half)
+    assert len(crossings) == 16 and max(c[3] for c in crossings) < 1e-9        # exactly, both sides of the ring
+    solid = make_solid(mesh, scale_mm=scale, options=opt)
+    assert all(c.passed for c in solid.checks), [c for c in solid.checks if not c.passed]
+    tm = fresh_trimesh(solid)
+    assert tm.is_volume and len(np.unique(tm.vertices, axis=0)) == len(tm.vertices)
+    assert len(np.unique(np.asarray(tm.vertices, np.float32), axis=0)) == len(tm.vertices)     # nor in an STL
+    parts = solid_parts(mesh, scale_mm=scale, options=opt)
+    prisms = parts["panels"] if mode == "shell" else parts["webs"]
+    nf = len(mesh.faces)
+    for v, f1, f2, _, p in crossings:
+        # each crossing is cut away from one of its two prisms, and no other part holds it inside: without the
+        # cut it was on the surface, now it is an ordinary point of the other prism's skin edge
+        assert min(_depth([p], prisms[f1])[0], _depth([p], prisms[f2])[0]) < -1e-3 * half
+        others = [q for f, q in enumerate(prisms) if f not in (f1, f2)] + parts["joints"] + \
+            (parts["panels"] if mode == "hinged" else [])
+        assert max(_depth([p], q)[0] for q in others) <= 1e-9
+    # the cut prisms lie inside their facets' full prisms (within t/2 of the facets) and keep their facets' corners
+    V = mesh.vertices * scale
+    P = V[mesh.faces]
+    nrm = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    cut = [f for f in range(nf) if prisms[f].num_vert() > 6]
+    assert len(cut) == 16 and set(cut) <= {c[1] for c in crossings} | {c[2] for c in crossings}   # one per crossing
+    for f in cut:
+        full = m3.Manifold.hull_points(np.concatenate([P[f] - half * nrm[f], P[f] + half * nrm[f]]))
+        X = np.asarray(prisms[f].to_mesh64().vert_properties)[:, :3]
+        assert np.min(_depth(X, full)) >= -1e-9
+        assert np.min(_depth(P[f], prisms[f])) >= -1e-9                 # the facet stays whole
+        assert 0.99 * full.volume() < prisms[f].volume() < full.volume()
+    # the bounding box is the design's, to the half thickness
+    lo, hi = tm.bounds
+    reach = t / 2 if mode == "shell" else np.hypot(t / 2, PANEL_OVERHANG * opt.web_mm)
+    assert np.all(lo <= V.min(0) + 1e-9) and np.all(lo >= V.min(0) - reach - 1e-9)
+    assert np.all(hi >= V.max(0) - 1e-9) and np.all(hi <= V.max(0) + reach + 1e-9)
+
+
+def test_random_energy_designs_never_touch_themselves():
+    # random bistable tessellations (n 4..8, 1..4 layers): most have a ring folded the wall's inner side convex,
+    # where the skin edges of neighbouring panels cross exactly (seed 1 touched itself in both modes before)
+    cut = 0
+    for seed in range(8):
+        rng = np.random.default_rng(9000 + seed)
+        n, m = int(rng.integers(4, 9)), int(rng.integers(1, 5))
+        mesh = facet_mesh(random_tessellation(rng, n, m))
+        for mode in ("shell", "hinged"):
+            opt = SolidOptions(mode=mode)
+            try:
+                solid = make_solid(mesh, scale_mm=40.0, options=opt)
+            except FabricationError:                        # a hinge too large for a sharp crease: refused
+                assert mode == "hinged"
+                continue
+            assert all(c.passed for c in solid.checks), (seed, mode, [c for c in solid.checks if not c.passed])
+            tm = fresh_trimesh(solid)
+            assert tm.is_volume and len(np.unique(tm.vertices, axis=0)) == len(tm.vertices), (seed, mode)
+            parts = solid_parts(mesh, scale_mm=40.0, options=opt)
+            cut += sum(p.num_vert() > 6 for p in parts["panels" if mode == "shell" else "webs"])
+    assert cut > 0                                          # the sweep exercises the corner cuts
 
 
 # ---------------------------------------------------------------------------- volume quadrature

@@ -7,6 +7,9 @@ coordinates times ``scale_mm``):
     A rigid wall: every triangular facet a panel of thickness ``t`` centred
     on the facet (the hull of its three vertices offset by ``+-t/2`` along
     the facet's unit normal), all panels unioned.  Closed tube: genus 1.
+    Where two panels' skin edges would cross on the surface (the union
+    would touch itself), a corner of one panel is cut back (see
+    :mod:`~cko.solid.facets`).
 ``"hinged"``
     Print-in-place: rigid panels of thickness ``t`` separated by a clear gap
     of at least ``g`` across every crease, joined by a thin web of thickness
@@ -23,8 +26,8 @@ failed check is an error.
 Submodules, one job each:
 
 * :mod:`~cko.solid.options`: the constants, :class:`SolidOptions` and :class:`Solid`;
-* :mod:`~cko.solid.facets`: per-facet geometry of the facet mesh, vertex joints and flat ends
-  (why the shell and hinged wall need them);
+* :mod:`~cko.solid.facets`: per-facet geometry of the facet mesh, vertex joints, flat ends and
+  corner cuts (why the shell and hinged wall need them);
 * :mod:`~cko.solid.manifolds`: checked manifold3d operations (hulls, union, end cut);
 * :mod:`~cko.solid.hinged`: the hinged panels and webs (the 3D gap across a folded crease);
 * :mod:`~cko.solid.truss`: truss clearances and radii, bars, and the stitched stars;

@@ -20,7 +20,7 @@ import trimesh
 from .. import tolerances as tol
 from ..errors import FabricationError, VerificationError
 from ..mesh import FacetMesh
-from .facets import _end_slab, _facets, _skin_chamfers, _vertex_joint_points
+from .facets import _corner_cuts, _end_slab, _facets, _vertex_joint_points
 from .hinged import _hinged_parts
 from .manifolds import _hulls, _ok, _trim, _union
 from .options import PANEL_OVERHANG, Solid, SolidOptions
@@ -36,13 +36,13 @@ class _Plan:
     options: SolidOptions           # truss radii resolved
     expected_genus: int
     half_thickness: float           # mm: how far the solid may reach past the design's bounding box
-    bottom: np.ndarray | None       # (G, 3, 3) prismatoid parts (shell: panels; hinged: panels then webs)
+    bottom: np.ndarray | None       # (G, 3, 3) prism parts (shell: panels; hinged: panels then webs), uncut
     top: np.ndarray | None
     n_panels: int
     joints: list                    # shell, hinged: point sets of the vertex joints
     slab: tuple | None              # shell, hinged: the solid is cut to z0 <= z <= z1 (flat ends)
     volume_upper: float             # sum of the parts' volumes, mm^3
-    cut: dict                       # shell, hinged: prismatoid index -> corner points of the prism with cut corners
+    cut: dict                       # shell, hinged: prism index -> points of the prism with corners cut (facets.py)
 
 
 def _plan(mesh, scale_mm, options):
@@ -67,8 +67,8 @@ def _plan(mesh, scale_mm, options):
         slab = _end_slab(mesh, scale_mm)
         first = 0 if opt.mode == "shell" else n_panels            # the facet prisms: shell panels, hinged webs
         uncut = _part_groups(bottom, top, {}, joints)
-        cut = _skin_chamfers(bottom, top, np.asarray(mesh.faces), first, half, uncut, slab,
-                             tol.SOLID_SKIN_CROSSING_RTOL * half)
+        cut = _corner_cuts(bottom, top, np.asarray(mesh.faces), first, half, uncut, slab,
+                           tol.SOLID_SKIN_CROSSING_RTOL * half)
         upper = float(sum(g.volumes.sum() for g in (_part_groups(bottom, top, cut, joints) if cut else uncut)))
         reach = opt.thickness_mm / 2 if opt.mode == "shell" else math.hypot(opt.thickness_mm / 2,
                                                                              PANEL_OVERHANG * opt.web_mm)
@@ -140,10 +140,13 @@ def solid_parts(mesh: FacetMesh, *, scale_mm, options: SolidOptions = SolidOptio
     Returns
     -------
     dict of str to list of manifold3d.Manifold
-        Shell: ``"panels"`` (one per facet, face order) and ``"joints"`` (at
-        the vertices whose facets are not coplanar); hinged: ``"panels"``,
-        ``"webs"`` (one each per facet) and ``"joints"``; truss: ``"bars"``
-        (edge order, unsplit) and ``"joints"`` (vertex order).
+        Shell: ``"panels"`` (one per facet, face order; a few with a corner
+        cut back where two skin edges would cross on the surface, see
+        :mod:`~cko.solid.facets`) and ``"joints"`` (at the vertices whose
+        facets are not coplanar); hinged: ``"panels"``, ``"webs"`` (one each
+        per facet; the webs' corners cut as the shell panels') and
+        ``"joints"``; truss: ``"bars"`` (edge order, unsplit) and
+        ``"joints"`` (vertex order).
     """
     return _parts(_plan(mesh, scale_mm, options), mesh, float(scale_mm))
 

@@ -1,6 +1,6 @@
-"""Geometry of the facet mesh, in mm: per-facet frames and neighbours, vertex joints, flat ends.
+"""Geometry of the facet mesh, in mm: per-facet frames and neighbours, vertex joints, flat ends, corner cuts.
 
-Two additions keep the shell and the hinged wall from touching themselves
+Three additions keep the shell and the hinged wall from touching themselves
 (a surface that touches itself is a valid manifold3d solid, its touching
 vertices duplicated, but a non-manifold STL once a reader merges equal
 positions):
@@ -14,9 +14,31 @@ positions):
   of the lowest and highest vertices (always, for a tessellation), the solid
   is cut by those planes.  The panels' skin edges along a ring lie in one
   plane (rotational symmetry) and cross each other exactly; the cut removes
-  them and gives a flat base to print on.
+  them and gives a flat base to print on;
+* *corner cuts* (:func:`_corner_cuts`) where such a crossing lies on the
+  surface anywhere else.  Along an interior ring, two neighbouring panels
+  of one layer are rotated copies: their skin edges along the ring lie in
+  one horizontal plane and, on the skin offset into the ring polygon (the
+  inner one), cross near the vertex.  Usually the other layer's panels
+  cover the crossing, the ring crease's concave side facing inwards.  Where
+  the ring crease folds the other way (ring 2 of the energy trilayer of
+  figure 12b folds by +4 degrees, ring 1 by -76; most random bistable
+  tessellations of a few cells have such a ring) the two layers' panels
+  leave a notch on the inside and nothing covers the crossing: it is
+  exactly ``t/2`` from the facets, so on the boundary of any solid within
+  ``t/2`` of them, and more than ``t/2`` from the vertex, out of the
+  joint's reach.  Four face planes meet in one point there and the union
+  keeps two vertices at one position.  Every pair of skin edges at a vertex
+  is tested (:func:`_skin_edge_crossings`, which also finds the crossings
+  on an end ring that the flat end keeps); a crossing that no other part
+  covers is cut away from one of its two prisms, whose corner there loses a
+  small tetrahedron (:data:`_CUT_PAST`: about a tenth of the half thickness
+  past the crossing, and deep), so that the other prism's skin edge meets
+  the cut face at an ordinary point.  The hinged webs get the same cuts,
+  with their half thickness ``w/2``.
 
-Both stay within ``t/2`` of the facets.
+All three stay within ``t/2`` of the facets (the cuts only remove
+material, and keep every facet whole, so the bounding box is unchanged).
 """
 
 from __future__ import annotations
@@ -25,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import FabricationError
+from ..errors import FabricationError, VerificationError
 
 
 @dataclass(frozen=True)
@@ -149,16 +171,21 @@ def _end_slab(mesh, scale_mm):
 
 
 def _skin_edge_crossings(X, F, tol):
-    """Pairs of skin edges of the facet prisms that meet at a point inside both: every vertex, every side.
+    """The skin edges of two facet prisms that share a vertex and cross: every vertex, both skins.
 
-    ``X (2, F, 3, 3)``: the prisms' skins (side -1 then side +1), corner
-    ``k`` of skin ``s`` of prism ``f`` at ``X[s, f, k]``.  The skin edges of
-    two prisms that share a vertex are tested pairwise (the lines' closest
-    points, at most ``tol`` apart and at least ``tol`` inside both
-    segments).  Returns ``(lips (C, 2, 5) int, d (C, 2), length (C, 2),
-    point (C, 3))``: per crossing and per prism, ``(prism, corner at the
-    vertex, far corner, side 0/1, 0)``, the distance from the corner to the
-    crossing along the edge, the edge's length, and the crossing point.
+    ``X (2, F, 3, 3)``: the prisms' skins, corner ``k`` of skin ``s`` (0:
+    ``-half n``, 1: ``+half n``) of prism ``f`` at ``X[s, f, k]``; its skin
+    edges at that corner run to ``X[s, f, j]``, ``j != k``.  Two skin edges
+    on the same skin of two prisms at one vertex cross when their lines come
+    within ``tol`` of each other at least ``tol`` inside both segments.
+
+    Returns
+    -------
+    lips : (C, 2, 4) int
+        Per crossing, per prism: ``(facet, corner k at the vertex, far corner j, skin s)``.
+    d, length : (C, 2)
+        Distance of the crossing from the corner along each edge, and the edge's length, mm.
+    point : (C, 3)
     """
     flat = F.ravel()
     order = np.argsort(flat, kind="stable")
@@ -167,9 +194,9 @@ def _skin_edge_crossings(X, F, tol):
     lips, ds, ls, pts = [], [], [], []
     for c in np.unique(count[count >= 2]):
         verts = np.flatnonzero(count == c)
-        groups = order[start[verts][:, None] + np.arange(c)]            # (nv, c) indices into F.ravel()
+        corners = order[start[verts][:, None] + np.arange(c)]           # (nv, c) indices into F.ravel()
         ia, ib = np.triu_indices(c, 1)
-        qa, qb = groups[:, ia].ravel(), groups[:, ib].ravel()
+        qa, qb = corners[:, ia].ravel(), corners[:, ib].ravel()
         fa, ka, fb, kb = qa // 3, qa % 3, qb // 3, qb % 3
         for s in (0, 1):
             for oa in (1, 2):
@@ -179,54 +206,65 @@ def _skin_edge_crossings(X, F, tol):
                     Da, Db = X[s, fa, ja] - A0, X[s, fb, jb] - B0
                     r = A0 - B0
                     a, b, e = (np.einsum("ix,ix->i", u, w) for u, w in ((Da, Da), (Da, Db), (Db, Db)))
-                    cc, ff = np.einsum("ix,ix->i", Da, r), np.einsum("ix,ix->i", Db, r)
+                    ca, cb = np.einsum("ix,ix->i", Da, r), np.einsum("ix,ix->i", Db, r)
                     den = a * e - b * b
                     ok = den > 1e-12 * a * e                            # not parallel
                     den = np.where(ok, den, 1.0)
-                    sa, sb = (b * ff - cc * e) / den, (a * ff - b * cc) / den
+                    ta, tb = (b * cb - ca * e) / den, (a * cb - b * ca) / den
                     La, Lb = np.sqrt(a), np.sqrt(e)
-                    pa, pb = A0 + sa[:, None] * Da, B0 + sb[:, None] * Db
-                    gap = np.linalg.norm(pa - pb, axis=1)
-                    hit = ok & (gap <= tol) & (sa * La >= tol) & ((1 - sa) * La >= tol) \
-                        & (sb * Lb >= tol) & ((1 - sb) * Lb >= tol)
-                    if not np.any(hit):
-                        continue
+                    pa, pb = A0 + ta[:, None] * Da, B0 + tb[:, None] * Db
+                    hit = ok & (np.linalg.norm(pa - pb, axis=1) <= tol) & (np.minimum(ta, 1 - ta) * La >= tol) \
+                        & (np.minimum(tb, 1 - tb) * Lb >= tol)
                     h = np.flatnonzero(hit)
-                    zero = np.zeros(len(h), int)
-                    lips.append(np.stack([np.stack([fa[h], ka[h], ja[h], zero + s, zero], axis=1),
-                                          np.stack([fb[h], kb[h], jb[h], zero + s, zero], axis=1)], axis=1))
-                    ds.append(np.stack([sa[h] * La[h], sb[h] * Lb[h]], axis=1))
+                    if len(h) == 0:
+                        continue
+                    side = np.full(len(h), s)
+                    lips.append(np.stack([np.stack([fa[h], ka[h], ja[h], side], axis=1),
+                                          np.stack([fb[h], kb[h], jb[h], side], axis=1)], axis=1))
+                    ds.append(np.stack([ta[h] * La[h], tb[h] * Lb[h]], axis=1))
                     ls.append(np.stack([La[h], Lb[h]], axis=1))
                     pts.append(0.5 * (pa[h] + pb[h]))
     if not lips:
-        return np.zeros((0, 2, 5), int), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 3))
+        return np.zeros((0, 2, 4), int), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 3))
     return np.concatenate(lips), np.concatenate(ds), np.concatenate(ls), np.concatenate(pts)
 
 
-def _chamfer_points(X, f, corners):
-    """Corners of prism ``f`` (skins ``X (2, F, 3, 3)``) with the given corners cut off.
+#: Corner cuts (:func:`_corner_cuts`), in units of the prisms' half thickness
+#: (the last in units of the cut along the crossing edge): how far past the
+#: crossing the crossing edge is cut back (doubled on each pass that leaves
+#: the crossing on the prism), how deep along the corner's side edge, how far
+#: along its other skin edge.  Small: the cut leaves a dent of about a tenth
+#: of the half thickness and adds few triangles to the union.
+_CUT_PAST, _CUT_DEPTH, _CUT_ACROSS = 0.1, 0.1, 0.5
 
-    ``corners``: ``{(side, k): (lam (3,), mu)}``; the corner ``X[side, f, k]``
-    is replaced by the points at ``lam[j]`` along its skin edges towards
-    ``X[side, f, j]`` and at ``mu`` along the prism's side edge towards the
-    other skin.
+
+def _cut_prism_points(X, f, cuts, half):
+    """Corner points of prism ``f`` (skins ``X``, see :func:`_skin_edge_crossings`) with corners cut off.
+
+    ``cuts``: ``{(s, k): lam (3,)}``, the length to cut back along the skin
+    edge from corner ``X[s, f, k]`` towards ``X[s, f, j]``; a zero length
+    becomes :data:`_CUT_ACROSS` of the corner's largest (at most half that
+    edge).  The corner is replaced by the points at those lengths along its
+    two skin edges and at :data:`_CUT_DEPTH` ``half`` along its side edge
+    towards the other skin: the tetrahedron between them is cut off.
+    Returns the ``(6 + 2 len(cuts), 3)`` points.
     """
     out = []
     for s in (0, 1):
         for k in range(3):
             c = X[s, f, k]
-            if (s, k) not in corners:
+            if (s, k) not in cuts:
                 out.append(c)
                 continue
-            lam, mu = corners[s, k]
+            lam = cuts[s, k]
             for j in range(3):
                 if j != k:
                     u = X[s, f, j] - c
-                    out.append(c + lam[j] * u / np.linalg.norm(u))
+                    length = float(np.linalg.norm(u))
+                    out.append(c + (lam[j] if lam[j] > 0 else min(_CUT_ACROSS * lam.max(), length / 2)) / length * u)
             u = X[1 - s, f, k] - c
-            out.append(c + mu * u / np.linalg.norm(u))
+            out.append(c + (_CUT_DEPTH * half) / np.linalg.norm(u) * u)
     return np.array(out)
-
 
 
 def _bounds(cvx):
@@ -237,14 +275,13 @@ def _bounds(cvx):
 
 
 def _depths(points, cvx):
-    """``(i, j, depth)``: point ``i`` lies in the bounding box of part ``j`` of ``cvx``, at ``depth`` inside it
-    (mm, the distance to the nearest face plane; negative outside)."""
+    """``(i, j, depth)`` for every point ``points[i]`` in the bounding box of part ``j`` of the ``_Convex``
+    ``cvx``: its depth inside the part (the distance to the nearest face plane, mm; negative outside)."""
     from scipy.spatial import cKDTree
 
     lo, hi = _bounds(cvx)
-    centre, radius = (lo + hi) / 2, np.linalg.norm(hi - lo, axis=1) / 2
-    near = cKDTree(points).query_ball_point(centre, radius)            # per part: the points near it
-    j = np.repeat(np.arange(len(centre)), [len(c) for c in near])
+    near = cKDTree(points).query_ball_point((lo + hi) / 2, np.linalg.norm(hi - lo, axis=1) / 2)
+    j = np.repeat(np.arange(len(lo)), [len(c) for c in near])
     i = np.concatenate([np.asarray(c, int) for c in near]) if len(j) else np.zeros(0, int)
     inside = np.all((points[i] >= lo[j]) & (points[i] <= hi[j]), axis=1)
     i, j = i[inside], j[inside]
@@ -252,84 +289,84 @@ def _depths(points, cvx):
 
 
 def _depth_in(cvx, j, x):
-    """Depth of each point ``x[k]`` inside part ``j[k]`` of ``cvx``, mm (negative outside)."""
+    """Depth of each point ``x[k]`` inside part ``j[k]`` of the ``_Convex`` ``cvx``, mm (negative outside)."""
     return np.min(cvx.offsets[j] - np.einsum("kpx,kx->kp", cvx.normals[j], x), axis=1)
 
 
-def _skin_chamfers(bottom, top, F, first, half, groups, slab, tol):
-    """Corners of the facet prisms ``first .. first + len(F)`` to cut off where their skin edges cross.
+def _corner_cuts(bottom, top, F, first, half, groups, slab, tol):
+    """The facet prisms whose corners are cut back where their skin edges cross on the surface.
 
-    ``bottom, top (G, 3, 3)``: every prism of the solid (shell: the panels;
-    hinged: the panels, then the webs, the facet prisms); ``groups``: the
-    solid's parts as ``_Convex`` groups, the prisms (in that order) first;
-    ``slab``: the end cut or None.  A crossing of two skin edges
-    (:func:`_skin_edge_crossings`) that no other part covers deeper than
-    ``tol`` and that the end cut keeps is on the surface; it is resolved by
-    cutting both prisms' corners back past it (:func:`_chamfer_points`):
-    along the crossing edge to ``d + min(half, L - d) / 2`` (``d`` the
-    crossing's distance from the corner, ``L`` the edge's length), along
-    the corner's other skin edge as far (at most half of it), along the
-    side edge ``half / 2``.  A cut corner can uncover another crossing, so
-    the test is repeated until every crossing is covered, cut away from
-    one of its prisms or outside the end cut.
+    Parameters
+    ----------
+    bottom, top : (G, 3, 3)
+        Every prism of the solid, mm (shell: the panels; hinged: the panels,
+        then the webs); ``first .. first + len(F)`` are the facet prisms
+        (shell panels, hinged webs), of half thickness ``half``.
+    groups : list of _Convex
+        All parts, uncut: ``bottom, top`` in order first, then the joints.
+    slab : (float, float) or None
+        The end cut.
+    tol : float
+        mm, see :data:`~cko.tolerances.SOLID_SKIN_CROSSING_RTOL`.
 
-    Returns ``{prism index: (n, 3) corner points}`` of the prisms with cut corners.
+    A crossing (:func:`_skin_edge_crossings`) that the end cut keeps and no
+    part covers deeper than ``tol`` is on the surface.  It is cut away from
+    one of its two prisms, the one whose crossing edge runs forward (from
+    corner ``k`` to ``k + 1``) from its corner there (from both when both
+    or neither do): the corner is cut back (:func:`_cut_prism_points`)
+    along that edge to ``d + min(_CUT_PAST half, (L - d) / 2)``, ``d`` the
+    crossing's distance from the corner and ``L`` the edge's length.  A
+    cut corner can uncover another crossing, so the test is repeated until
+    every crossing is covered, cut away from one of its prisms (deeper than
+    ``tol``) or outside the end cut.
+
+    Returns
+    -------
+    dict of int to (n, 3) array
+        Prism index to the corner points of the prism with its corners cut.
     """
-    from ..errors import VerificationError
     from .volume import _hulls_of
 
-    nf = len(F)
-    X = np.stack([bottom[first:first + nf], top[first:first + nf]])
+    X = np.stack([bottom[first:first + len(F)], top[first:first + len(F)]])
     lips, d, L, p = _skin_edge_crossings(X, F, tol)
     if slab is not None:
         keep = (p[:, 2] >= slab[0] - tol) & (p[:, 2] <= slab[1] + tol)
         lips, d, L, p = lips[keep], d[keep], L[keep], p[keep]
     if len(p) == 0:
         return {}
-    pairs = [_depths(p, g) for g in groups]
-    need = {}                                     # (facet, side, corner) -> (3,) length to cut along each skin edge
-    cut = {}
+    uncut = [_depths(p, g) for g in groups]
+    forward = lips[:, :, 2] == (lips[:, :, 1] + 1) % 3
+    which = np.where((forward[:, 0] != forward[:, 1])[:, None], forward, True)   # (C, 2): the prisms to cut
+    passes = np.zeros(len(p), int)
+    cuts = {}                                      # facet -> {(skin, corner): (3,) lengths to cut back}
+    points = {}                                    # facet -> corner points of its cut prism
     for _ in range(8):
         cover = np.full(len(p), -np.inf)
-        for gi, (i, j, dep) in enumerate(pairs):
-            keep = np.ones(len(j), bool) if gi else ~np.isin(j - first, list(cut))
+        for gi, (i, j, dep) in enumerate(uncut):
+            keep = ~np.isin(j - first, list(points)) if gi == 0 else slice(None)   # cut prisms: their hulls
             np.maximum.at(cover, i[keep], dep[keep])
+        if points:
+            order = sorted(points)
+            hulls = _hulls_of([points[f] for f in order])
+            i, _, dep = _depths(p, hulls)
+            np.maximum.at(cover, i, dep)
         todo = cover <= tol
-        if cut:
-            order = sorted(cut)
-            hulls = _hulls_of([cut[f] for f in order])
-            cover_cut = _depths(p, hulls)
-            np.maximum.at(cover, cover_cut[0], cover_cut[2])
-            todo = cover <= tol
-            slot = {f: k for k, f in enumerate(order)}
-            for side in (0, 1):                   # already cut away from one of the two prisms
-                f = lips[:, side, 0]
-                has = todo & np.isin(f, order)
-                if np.any(has):
-                    k = np.array([slot[int(v)] for v in f[has]])
-                    todo[np.flatnonzero(has)[_depth_in(hulls, k, p[has]) < -tol]] = False
+        if points:
+            slot = np.full(len(F), -1)
+            slot[order] = np.arange(len(order))
+            for side in (0, 1):                    # cut away from one of its prisms
+                k = slot[lips[:, side, 0]]
+                has = np.flatnonzero(todo & (k >= 0))
+                todo[has[_depth_in(hulls, k[has], p[has]) < -tol]] = False
         if not np.any(todo):
-            return {first + f: pts for f, pts in cut.items()}
-        for i in np.flatnonzero(todo):
-            for side in (0, 1):
-                f, k, j, s = (int(v) for v in lips[i, side, :4])
-                lam = need.setdefault((f, s, k), np.zeros(3))
-                lam[j] = max(lam[j], d[i, side] + 0.5 * min(half, L[i, side] - d[i, side]))
-        cut = {f: _chamfer_points(X, f, _corner_cuts(X, f, need, half)) for f in {key[0] for key in need}}
-    raise VerificationError(f"{int(np.sum(todo))} crossings of the facet prisms' skin edges on the surface "
-                            "could not be cut away")
-
-
-def _corner_cuts(X, f, need, half):
-    """The corner cuts of prism ``f`` for :func:`_chamfer_points` from the lengths needed along its skin edges."""
-    out = {}
-    for (g, s, k), lam in need.items():
-        if g != f:
-            continue
-        lam = lam.copy()
-        top = lam.max()
-        for j in range(3):
-            if j != k and lam[j] == 0:
-                lam[j] = min(top, 0.5 * np.linalg.norm(X[s, f, j] - X[s, f, k]))
-        out[s, k] = (lam, 0.5 * half)
-    return out
+            return {first + f: pts for f, pts in points.items()}
+        for c in np.flatnonzero(todo):
+            for side in np.flatnonzero(which[c]):
+                f, k, j, s = (int(v) for v in lips[c, side])
+                past = min(_CUT_PAST * half * 2.0 ** passes[c], 0.5 * (L[c, side] - d[c, side]))
+                lam = cuts.setdefault(f, {}).setdefault((s, k), np.zeros(3))
+                lam[j] = max(lam[j], d[c, side] + past)
+        passes[todo] += 1
+        points = {f: _cut_prism_points(X, f, fcuts, half) for f, fcuts in cuts.items()}
+    raise VerificationError(f"{int(np.sum(todo))} crossings of the facet prisms' skin edges on the surface could "
+                            "not be cut away")

@@ -21,7 +21,10 @@ covers the neighbourhood of every interior vertex (no holes where creases
 meet) and takes one hull per face instead of one per crease side.  Along the
 boundary edges the panels overhang the web by :data:`~cko.solid.PANEL_OVERHANG` ``w``.  The two
 slabs of a crease meet along the crease line, so their union is a bent thin
-web; the dihedral wedge between them stays open.
+web; the dihedral wedge between them stays open.  The webs' skin edges
+cross like the shell panels' where a ring crease's convex side faces the
+inside: the webs get the shell's corner cuts (:mod:`~cko.solid.facets`), with
+the web's half thickness ``w/2``.
 """
 
 from __future__ import annotations

@@ -65,7 +65,7 @@ def _hulls_of(point_sets):
 def _part_groups(bottom, top, cut, joints):
     """The shell's or hinge's parts as quadrature groups: the prismatoids, the prisms with cut corners, the joints."""
     plain = np.setdiff1d(np.arange(len(bottom)), list(cut))
-    groups = [_prismatoids(bottom[plain], top[plain])]
+    groups = [_prismatoids(bottom[plain], top[plain])] if len(plain) else []
     if cut:
         groups.append(_hulls_of([cut[i] for i in sorted(cut)]))
     if joints:
