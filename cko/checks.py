@@ -42,16 +42,16 @@ def layer_compatibility(t):
     layer's own ``(a, c, beta, h1, phi1)``, and the bottom ring of the next
     (relative to the largest radius).
     """
-    V = t.vertices(1)
     scale = float(np.max(t.radii))
     u = t.units
-    # top ring of layer i from layer i alone: radius a/(2 sin(pi/n)), twist phi1 on its bottom ring
-    worst = 0.0
-    for i in range(t.m - 1):
-        r_top = float(u.r[i])
-        ang = 2 * np.pi * np.arange(t.n) / t.n + t.ring_twists(1)[i] + t.phi1[i]
-        top = np.stack([r_top * np.cos(ang), r_top * np.sin(ang), np.full(t.n, V[i, 0, 2] + t.h1[i])], axis=-1)
-        worst = max(worst, float(np.max(np.linalg.norm(top - V[i + 1], axis=-1))))
+    # Top ring of layer i from layer i alone: radius r_i = a_i/(2 sin(pi/n)) at twist tw_i + phi1_i and
+    # height z_i + h1_i; the bottom ring of layer i + 1: R_{i+1} at tw_{i+1}, z_{i+1}.  Corresponding
+    # vertices of two rotated copies of one regular polygon are all equally far apart, so the rings (not
+    # the 3D vertices) decide it.
+    tw, z, R = t.ring_twists(1), t.ring_heights(1), np.asarray(t.radii)
+    top = np.asarray(u.r) * np.exp(1j * (tw[:-1] + t.phi1 - tw[1:]))
+    gap = np.hypot(np.abs(top - R[1:]), z[:-1] + t.h1 - z[1:])
+    worst = float(np.max(gap))
     rel = worst / scale
     return Check("layer compatibility (ring mismatch / max radius)", rel <= tol.DESIGN_RTOL, rel, tol.DESIGN_RTOL)
 

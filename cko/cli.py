@@ -131,6 +131,26 @@ def _cmd_fabricate(args, out):
                           f"(scale {result.options['scale_mm']:g} mm per unit)", out)
 
 
+def _cmd_bench(args, out):
+    from .bench import SUITES, run_bench
+
+    suites = None
+    if args.suites:
+        suites = [x.strip() for x in args.suites.split(",") if x.strip()]
+        unknown = [x for x in suites if x not in SUITES]
+        if unknown:
+            sys.stderr.write(f"cko bench: error: unknown suite(s) {', '.join(unknown)}; choose from "
+                             f"{', '.join(SUITES)}\n")
+            return EXIT_INVALID
+    doc = run_bench(args.out, quick=args.quick, suites=suites,
+                    progress=lambda msg: print(f"cko bench: {msg}", file=sys.stderr, flush=True))
+    import os
+
+    print(os.path.join(args.out, "REPORT.md"), file=out)
+    print(os.path.join(args.out, "bench.json"), file=out)
+    print(f"{len(doc['records'])} measurements in {doc['seconds']:.0f} s", file=out)
+
+
 def build_parser():
     p = _Parser(prog="cko", description="Conical Kresling origami: analysis and design.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -162,6 +182,13 @@ def build_parser():
     fb.add_argument("--tab-mm", type=_number, help="glue tab width (default 5 mm)")
     fb.add_argument("--state", choices=("deployed", "folded"), help="state of the solid and FOLD folded form")
     fb.set_defaults(run=_cmd_fabricate)
+    bn = sub.add_parser("bench", help="speed against error of every solver, unit analysis, surface fit, "
+                        "fabrication and a profile: DIR/REPORT.md + DIR/bench.json")
+    bn.add_argument("--out", required=True, help="output directory")
+    bn.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (under two minutes)")
+    bn.add_argument("--suites", help="comma-separated subset of: solvers, units, surfaces, fabrication, "
+                    "conditioning, profile (default: all)")
+    bn.set_defaults(run=_cmd_bench)
     return p
 
 

@@ -12,7 +12,9 @@ Everything here is in millimetres: the design's lengths times ``scale_mm``.
 Orientation: the layout's ``+z`` side is the outside of the tube (the side
 from which ``c`` is a mountain), and faces run counter-clockwise in the plane
 exactly as their 3D counterparts do seen from outside (:mod:`cko.mesh`).
-Crease assignments come from the signed fold angles of the 3D state.
+Crease assignments come from the signed fold angles of the 3D state: the
+only 3D geometry the flat pattern uses (the fold angles of one state, from a
+shared :class:`~cko.mesh.LazyGeometry` when the caller has one).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import shapely
 from . import tolerances as tol
 from .checks import Check
 from .errors import FabricationError
-from .mesh import EDGE_KINDS, assignment_from_fold_angle, fold_angles, grid_topology
+from .mesh import EDGE_KINDS, LazyGeometry, assignment_from_fold_angle, grid_topology
 from .unit import flat_cell
 
 __all__ = ["Tab", "Label", "Piece", "CreasePattern", "crease_pattern", "is_one_sheet", "A3_MM"]
@@ -133,6 +135,8 @@ class Piece:
 
     # fold angle of the 3D edge each boundary edge is glued to (NaN on the tube's own boundary)
     _join_fold: np.ndarray = None
+    # the cut outline, with the vertices and tabs it was built from (see outline())
+    _outline: tuple = field(default=None, repr=False, compare=False)
 
     def polygons(self):
         """Shapely polygons of the faces and the tabs (mm)."""
@@ -141,17 +145,39 @@ class Piece:
         return tri, tabs
 
     def outline(self):
-        """The cut outline: the union of faces and tabs, one polygon (mm)."""
+        """The cut outline: the union of faces and tabs, one polygon (mm).
+
+        Built once and kept while the piece keeps its vertices and tabs
+        (:meth:`transform` moves it with them); assigning new ``vertices`` or
+        ``tabs`` builds it anew.
+        """
+        if self._outline is not None and self._outline_valid():
+            return self._outline[2]
+        shape = self._union_outline()
+        self._outline = (self.vertices, list(self.tabs), shape)
+        return shape
+
+    def _union_outline(self):
         tri, tabs = self.polygons()
         shape = shapely.union_all(np.concatenate([tri, np.array(tabs, dtype=object)]) if tabs else tri,
                                   grid_size=None)
         return shapely.simplify(shape, 0.0)
 
+    def _outline_valid(self):
+        verts, tabs, _ = self._outline
+        return verts is self.vertices and len(tabs) == len(self.tabs) and all(
+            a is b for a, b in zip(tabs, self.tabs))
+
     def transform(self, rot, shift):
         """Apply ``x -> rot @ x + shift`` (rot a 2x2 rotation) to every coordinate."""
-        f = lambda p: np.asarray(p) @ rot.T + shift
+        def f(p):
+            return np.asarray(p) @ rot.T + shift
+
+        moved = shapely.transform(self._outline[2], f) if self._outline is not None and self._outline_valid() \
+            else None
         self.vertices = f(self.vertices)
         self.tabs = [Tab(f(t.polygon), t.edge, t.code, t.partner) for t in self.tabs]
+        self._outline = None if moved is None else (self.vertices, list(self.tabs), moved)
         ang = np.degrees(np.arctan2(rot[1, 0], rot[0, 0]))
         self.labels = [Label(lb.text, f(lb.xy), lb.height, lb.angle + ang) for lb in self.labels]
 
@@ -232,7 +258,8 @@ def _block_layout(t, i0, i1, scale):
     return P, theta, closure
 
 
-def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_mm=5.0, spacing_mm=3.0):
+def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_mm=5.0, spacing_mm=3.0,
+                   geometry=None):
     """Lay out the crease pattern of tessellation ``t`` and nest it on sheets.
 
     Parameters
@@ -248,6 +275,9 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
         Sheet width and height, mm (default A3 landscape).
     margin_mm, spacing_mm : float
         Clear border of each sheet and gap between pieces, mm.
+    geometry : LazyGeometry or None
+        Shared 3D geometry of ``t`` (the fold angles of ``states`` are the
+        only 3D quantity used); default a private one.
 
     Returns
     -------
@@ -262,7 +292,7 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
     scale, tab, (W, H), margin, spacing = _options(scale_mm, tab_mm, sheet_mm, margin_mm, spacing_mm)
     one = is_one_sheet(t)
     blocks = [(0, t.m)] if one else [(i, i + 1) for i in range(t.m)]
-    angles = fold_angles(t.vertices(states))
+    angles = (LazyGeometry(t) if geometry is None else geometry).fold_angles(states)
     lengths = {RING: np.asarray(t.b, float) * scale, MOUNTAIN: np.asarray(t.c, float) * scale,
                VALLEY: np.asarray(t.d, float) * scale}
     pieces, turns, notes, closure = [], [], [], 0.0
@@ -273,8 +303,8 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
         block_pieces = _split_block(t, P, i0, i1, angles, lengths, tab, one)
         if len(block_pieces) > 1:
             what = "the sheet" if one else f"layer {i0 + 1}"
-            notes.append(f"{what} turns through {abs(t.n * theta) / (2 * np.pi):.3f} x 2 pi; flat with its glue tabs it would overlap "
-                         f"itself flat: split into {len(block_pieces)} pieces joined by glue tabs")
+            notes.append(f"{what} turns through {abs(t.n * theta) / (2 * np.pi):.3f} x 2 pi; flat with its glue tabs "
+                         f"it would overlap itself flat: split into {len(block_pieces)} pieces joined by glue tabs")
         pieces.extend(block_pieces)
     _add_join_tabs(t, pieces, tab, one)
     _add_labels(t, pieces, tab)
@@ -416,7 +446,9 @@ def _add_join_tabs(t, pieces, tab_mm, one):
 def _add_labels(t, pieces, tab_mm):
     """Piece names, tab codes and the same codes on the edges the tabs glue onto (NOTES layer)."""
     h = max(min(0.5 * tab_mm, 3.0), 0.5)
-    edge_key = lambda p, e: frozenset(int(v) for v in p.vertex_id[p.edges[e]])
+    def edge_key(p, e):
+        return frozenset(int(v) for v in p.vertex_id[p.edges[e]])
+
     join_codes = {edge_key(p, tb.edge): tb.code for p in pieces for tb in p.tabs if tb.code.startswith("J")}
     for p in pieces:
         centres = p.vertices[p.faces].mean(axis=1)
@@ -485,7 +517,8 @@ def _nest(pieces, scale, W, H, margin, spacing, tab):
             fit = max(min(fw / w, fh / h), min(fh / w, fw / h))
             raise FabricationError(
                 f"piece {p.name!r} is {w:.1f} x {h:.1f} mm and does not fit a {W:g} x {H:g} mm sheet "
-                f"(margin {margin:g} mm); use a scale of at most {np.floor(scale * fit * 1e3) / 1e3:g} mm per unit or a larger sheet")
+                f"(margin {margin:g} mm); use a scale of at most {np.floor(scale * fit * 1e3) / 1e3:g} mm per unit "
+                "or a larger sheet")
         R = _rot(ang)
         p.transform(R, -lo)
         placed.append((p, w, h))
@@ -509,8 +542,8 @@ def _nest(pieces, scale, W, H, margin, spacing, tab):
 def _pattern_checks(t, pieces, closure, one):
     """Checks of the flat pattern: closure, crease lengths, M/V rule, overlaps, sheets."""
     scale_len = max(float(np.max(p.design_length)) for p in pieces)
-    checks = [Check("flat layout closes (max ring-edge misfit / max edge)", closure / scale_len <= tol.FLAT_CLOSURE_RTOL,
-                    closure / scale_len, tol.FLAT_CLOSURE_RTOL)]
+    checks = [Check("flat layout closes (max ring-edge misfit / max edge)",
+                    closure / scale_len <= tol.FLAT_CLOSURE_RTOL, closure / scale_len, tol.FLAT_CLOSURE_RTOL)]
     worst = 0.0
     wrong = 0
     for p in pieces:

@@ -3,8 +3,12 @@
 Data flows one way: the design (``design.json`` of ``cko design``, or a
 :class:`~cko.design.DesignResult`) -> tessellation -> crease pattern / facet
 mesh / solid -> files.  Each output builds only the geometry it uses: the DXF
-and FOLD files the flat pattern, the previews the facet mesh, the STL/3MF the
-manifold solid (only when a solid is wanted).
+and FOLD files the flat pattern (built once; its mountain/valley from the fold
+angles of one state), the FOLD folded form the 3D vertices of that state,
+``model.png`` the deployed and folded facet meshes, the STL/3MF the manifold
+solid (only when a solid is wanted) from the facet mesh of its state.  The 3D
+geometry lives in one :class:`~cko.mesh.LazyGeometry`: each piece is built on
+first use and shared, never built twice.
 
 Files written into the design's directory:
 
@@ -38,6 +42,7 @@ from .dxf import DxfOptions, write_dxf
 from .errors import FabricationError
 from .files import atomic_path, remove_stale_temporaries
 from .fold import fold_document, write_fold
+from .mesh import LazyGeometry
 from .tessellation import Tessellation
 
 __all__ = ["FabricationOptions", "FabricationResult", "fabricate", "fabricate_design", "DEFAULT_SCALE_MM",
@@ -202,17 +207,20 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
         developable = is_one_sheet(t)
     solid_mode = options.solid or ("none" if developable else "shell")
     if solid_mode not in SOLID_CHOICES:
-        raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, got {solid_mode!r}")
+        raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, "
+                               f"got {solid_mode!r}")
     dxf_opts = options.dxf
     solid_opts = options.solid_options(solid_mode) if solid_mode != "none" else None
     seconds, checks, names, notes = {}, [], [], []
     os.makedirs(directory, exist_ok=True)
     remove_stale_temporaries(directory)                       # left by a killed run
     work = tempfile.mkdtemp(dir=directory, prefix=".fabricate-")
+    geometry = LazyGeometry(t)                                # 3D geometry, built on first use, shared
     try:
         clock = time.perf_counter()
         say("crease pattern")
-        cp = crease_pattern(t, scale_mm=scale, states=states, tab_mm=options.tab_mm, sheet_mm=options.sheet_mm)
+        cp = crease_pattern(t, scale_mm=scale, states=states, tab_mm=options.tab_mm, sheet_mm=options.sheet_mm,
+                            geometry=geometry)
         checks += cp.checks
         notes += cp.notes
         seconds["crease pattern"] = time.perf_counter() - clock
@@ -229,7 +237,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
 
         clock = time.perf_counter()
         say("FOLD")
-        checks.append(write_fold(fold_document(cp, t, states=states, title=f"cko {name}"),
+        checks.append(write_fold(fold_document(cp, t, states=states, title=f"cko {name}", geometry=geometry),
                                  os.path.join(work, "pattern.fold")))
         names.append("pattern.fold")
         seconds["fold"] = time.perf_counter() - clock
@@ -239,17 +247,16 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
         from .preview import plot_model, plot_pattern
 
         plot_pattern(cp, os.path.join(work, "pattern.png"))
-        plot_model(t, os.path.join(work, "model.png"), scale_mm=scale)
+        plot_model(t, os.path.join(work, "model.png"), scale_mm=scale, geometry=geometry)
         names += ["pattern.png", "model.png"]
         seconds["previews"] = time.perf_counter() - clock
 
         if solid_opts is not None:
             clock = time.perf_counter()
             say(f"solid ({solid_mode})")
-            from .mesh import facet_mesh
             from .solid import make_solid, write_solid
 
-            solid = make_solid(facet_mesh(t, states), scale_mm=scale, options=solid_opts)
+            solid = make_solid(geometry.facet_mesh(states), scale_mm=scale, options=solid_opts)
             checks += solid.checks
             if solid_mode == "truss" and solid.options.bar_radius_mm < PRINTABLE_BAR_RADIUS_MM:
                 notes.append(f"truss bars of radius {solid.options.bar_radius_mm:.3g} mm (limited by the design's "

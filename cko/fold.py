@@ -27,7 +27,7 @@ __all__ = ["fold_document", "fold_isometry", "write_fold", "SHEET_GAP_MM"]
 SHEET_GAP_MM = 20.0
 
 
-def fold_document(pattern, t, *, states=1, title="cko design"):
+def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
     """The FOLD object of a crease pattern and its tessellation.
 
     Parameters
@@ -37,6 +37,10 @@ def fold_document(pattern, t, *, states=1, title="cko design"):
         The design the pattern was laid out from (for the 3D frame).
     states : int or str
         State of the folded-form frame (default deployed).
+    geometry : LazyGeometry or None
+        Shared 3D geometry of ``t`` (its vertices of ``states`` are the only
+        3D quantity used); default ``t.vertices(states)``.  The crease
+        pattern frame is the pattern's own layout, never recomputed.
 
     Returns
     -------
@@ -46,7 +50,7 @@ def fold_document(pattern, t, *, states=1, title="cko design"):
     from . import __version__
 
     W, _ = pattern.sheet_mm
-    V3 = t.vertices(states).reshape(-1, 3) * pattern.scale_mm
+    V3 = (t.vertices(states) if geometry is None else geometry.vertices(states)).reshape(-1, 3) * pattern.scale_mm
     coords2, coords3, edges, assign, fold, kind, faces, piece_of_face, vid = [], [], [], [], [], [], [], [], []
     base = 0
     for k, p in enumerate(pattern.pieces):

@@ -29,7 +29,7 @@ from .folded_flat import folded_flat_stationary_points
 from .states import KINDS, balance_height, stable_states
 from .unit import Units
 
-__all__ = ["EnergySurface", "Path", "energy_surface", "tension_paths", "torsion_paths"]
+__all__ = ["EnergySurface", "Path", "energy_surface", "grid_local_minima", "tension_paths", "torsion_paths"]
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,28 @@ def energy_surface(units: Units, nh=201, nphi=201, hmax=None) -> EnergySurface:
     phi = np.linspace(0.0, float(units.phi_s), nphi)
     H, P = np.meshgrid(h, phi, indexing="ij")
     return EnergySurface(h, phi, energy_bar(units, H, P))
+
+
+def grid_local_minima(E):
+    """Mask of grid samples not above any of their (up to 8) neighbours.
+
+    Parameters
+    ----------
+    E : ndarray, shape (k, m)
+        Sampled energy, e.g. :attr:`EnergySurface.energy`.
+
+    Returns
+    -------
+    ndarray of bool, shape (k, m)
+    """
+    k, m = E.shape
+    pad = np.pad(E, 1, constant_values=np.inf)
+    is_min = np.ones_like(E, dtype=bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                is_min &= E <= pad[1 + di:1 + di + k, 1 + dj:1 + dj + m]
+    return is_min
 
 
 def _tension_residual(units: Units):

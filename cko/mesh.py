@@ -13,6 +13,11 @@ mountain and ``d`` a valley.
 Fold angles follow FOLD: degrees, positive valley, negative mountain, 0 flat,
 seen from the top side.  One grid builder (:func:`grid_topology`) serves the
 closed 3D tube and the open flat pieces of the crease pattern.
+
+:class:`LazyGeometry` holds the 3D geometry of one tessellation for the
+outputs of one fabrication run: the vertices, fold angles and facet mesh of a
+state are each built on first use and then shared, so an output that needs
+none of them builds none, and none is built twice.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["GridTopology", "grid_topology", "FacetMesh", "facet_mesh", "fold_angles",
-           "assignment_from_fold_angle", "EDGE_KINDS"]
+           "assignment_from_fold_angle", "EDGE_KINDS", "LazyGeometry"]
 
 #: Edge kinds, in the paper's words: ring edges (``a``/``b``), mountain creases
 #: ``c``, valley creases ``d``.
@@ -168,13 +173,71 @@ class FacetMesh:
         return assignment_from_fold_angle(self.fold_angle)
 
 
-def facet_mesh(t, states=1):
-    """The facet mesh of tessellation ``t`` with every layer in ``states`` (1 deployed, 2 folded)."""
-    V = t.vertices(states)
+def facet_mesh(t, states=1, *, vertices=None, angles=None):
+    """The facet mesh of tessellation ``t`` with every layer in ``states`` (1 deployed, 2 folded).
+
+    ``vertices`` (``t.vertices(states)``) and ``angles`` (their
+    :func:`fold_angles`) may be passed when already computed
+    (:meth:`LazyGeometry.facet_mesh`).
+    """
+    V = t.vertices(states) if vertices is None else vertices
     topo = grid_topology(t.m, t.n, closed=True)
-    angles = fold_angles(V)
+    angles = fold_angles(V) if angles is None else angles
     fold = np.empty(len(topo.edges))
     for code, name in enumerate(EDGE_KINDS):
         sel = topo.kind == code
         fold[sel] = angles[name][topo.edge_ring[sel], topo.edge_column[sel]]
     return FacetMesh(V.reshape(-1, 3), topo.faces, topo.edges, topo.kind, fold)
+
+
+def _readonly(a):
+    a = np.asarray(a)
+    a.setflags(write=False)
+    return a
+
+
+class LazyGeometry:
+    """The 3D geometry of tessellation ``t``, each piece built on first use and then shared.
+
+    One per fabrication run: the crease pattern asks for the fold angles of
+    its state (mountain/valley), the FOLD file for the vertices of its folded
+    form, ``model.png`` for the deployed and folded facet meshes, the solid
+    for the facet mesh of its state.  Each of :meth:`vertices`,
+    :meth:`fold_angles` and :meth:`facet_mesh` is computed at most once per
+    state (the facet mesh from the shared vertices and fold angles), and only
+    when an output asks.  The arrays are shared, so they are read-only.
+
+    Parameters
+    ----------
+    t : Tessellation
+    """
+
+    def __init__(self, t):
+        self.tessellation = t
+        self._cache = {}
+
+    def _get(self, what, states, build):
+        key = (what, tuple(int(s) for s in self.tessellation._states(states)))
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]
+
+    def vertices(self, states=1):
+        """:meth:`Tessellation.vertices` of ``states``, ``(m + 1, n, 3)``, built once."""
+        return self._get("vertices", states, lambda: _readonly(self.tessellation.vertices(states)))
+
+    def fold_angles(self, states=1):
+        """:func:`fold_angles` of the vertices of ``states``, built once."""
+        return self._get("fold angles", states,
+                         lambda: {k: _readonly(v) for k, v in fold_angles(self.vertices(states)).items()})
+
+    def facet_mesh(self, states=1):
+        """:func:`facet_mesh` of ``states`` from the shared vertices and fold angles, built once."""
+        return self._get("facet mesh", states, lambda: facet_mesh(self.tessellation, states,
+                                                                   vertices=self.vertices(states),
+                                                                   angles=self.fold_angles(states)))
+
+    @property
+    def built(self):
+        """What has been built so far: ``[(what, states), ...]`` in order."""
+        return list(self._cache)

@@ -2,7 +2,9 @@
 
 The flat preview draws mountains red, valleys blue and cuts black, as in
 ORIPA and Origami Simulator; the 3D preview shows the facet mesh deployed and
-folded side by side.  Lengths in mm.
+folded side by side.  Lengths in mm.  The flat preview uses only the crease
+pattern it is given, the 3D preview only the facet meshes (from a shared
+:class:`~cko.mesh.LazyGeometry` when the caller has one).
 """
 
 from __future__ import annotations
@@ -43,8 +45,10 @@ def plot_pattern(pattern, path, *, dpi=150):
             col = [PREVIEW_COLOURS[a] for a in p.crease_assignment]
             ax.add_collection(LineCollection(seg, colors=col, linewidths=0.5))
             for lb in p.labels:
+                # labels sit inside their pieces: leave them out of the layout, which would
+                # otherwise measure every one of them twice (tight_layout, bbox_inches)
                 ax.text(*lb.xy, lb.text, fontsize=max(2.0, 1.2 * lb.height), rotation=lb.angle,
-                        ha="center", va="center", color=PREVIEW_COLOURS["notes"])
+                        ha="center", va="center", color=PREVIEW_COLOURS["notes"]).set_in_layout(False)
         # zoom to what is on the sheet (the dotted frame is the sheet, when in view)
         mine = [p.outline().bounds for p in pattern.pieces if p.sheet == s]
         lo = np.min([b[:2] for b in mine], axis=0) if mine else np.zeros(2)
@@ -62,12 +66,17 @@ def plot_pattern(pattern, path, *, dpi=150):
     plt.close(fig)
 
 
-def plot_model(t, path, *, scale_mm=1.0, dpi=150):
-    """PNG of the facet mesh of tessellation ``t``, deployed (left) and folded (right), in mm."""
-    from .mesh import facet_mesh
+def plot_model(t, path, *, scale_mm=1.0, dpi=150, geometry=None):
+    """PNG of the facet mesh of tessellation ``t``, deployed (left) and folded (right), in mm.
 
+    ``geometry``: a :class:`~cko.mesh.LazyGeometry` of ``t`` whose facet
+    meshes to use (and share); default a private one.
+    """
+    from .mesh import LazyGeometry
+
+    geometry = LazyGeometry(t) if geometry is None else geometry
     fig = plt.figure(figsize=(10, 5))
-    meshes = [("deployed", facet_mesh(t, 1)), ("folded", facet_mesh(t, 2))]
+    meshes = [("deployed", geometry.facet_mesh(1)), ("folded", geometry.facet_mesh(2))]
     lo = np.min([m.vertices.min(axis=0) for _, m in meshes], axis=0) * scale_mm
     hi = np.max([m.vertices.max(axis=0) for _, m in meshes], axis=0) * scale_mm
     for k, (name, mesh) in enumerate(meshes):

@@ -33,6 +33,7 @@ __all__ = [
     "KINDS",
     "StateSet",
     "zero_energy_states",
+    "zero_energy_twists",
     "balance_height",
     "saddle_point",
     "stable_states",
@@ -44,13 +45,55 @@ ZERO, FOLDED, PRESTRESSED, CONTACT = range(4)
 NONE = -1
 
 
+def zero_energy_twists(units: Units):
+    """The twists ``phi_{1,2}`` solving (2.15), ``sin(phi + pi/n) = lambda``, in well-conditioned forms.
+
+    ``phi_1 = asin(lambda) - pi/n`` and ``phi_2 = pi - asin(lambda) - pi/n``
+    as the textbook writes them lose digits at both ends of their range:
+
+    - ``lambda -> 1`` (the states merge, (2.18)): ``asin`` loses half the
+      digits (its derivative blows up).  Writing ``phi_{1,2} = phi0 -+ delta``
+      with ``delta = atan2(kappa, lambda)``, ``kappa = sqrt((1 - lambda)(1 + lambda))``
+      and ``1 - lambda`` formed from the inputs (:attr:`Units.one_minus_lam`)
+      keeps full accuracy, the separation ``2 delta`` included;
+    - ``lambda -> sin(pi/n)`` (isosceles trapezoid, remark 2.1): the states
+      approach the walls, ``phi1 -> 0`` and ``phi2 -> phi_s``, and
+      ``asin(lambda) - pi/n`` cancels.  There
+      ``phi1 = atan2(sin phi1, cos phi1)`` with
+      ``sin phi1 = (lambda - sin(pi/n)) (lambda + sin(pi/n)) / (lambda cos(pi/n) + sin(pi/n) kappa)``,
+      ``cos phi1 = kappa cos(pi/n) + lambda sin(pi/n)``, ``lambda - sin(pi/n)``
+      formed from the inputs (:attr:`Units.lam_minus_sin_pn`), and
+      ``phi2 = phi_s - phi1``.
+
+    Each form is used where its small quantity is the smaller one (``phi1``
+    below ``phi0 / 2`` or not).  No snapping: see :func:`zero_energy_states`.
+
+    Returns
+    -------
+    phi1, phi2, kappa : ndarray
+        Radians; ``kappa = cos(asin lambda)``.  Where ``lambda > 1`` (no
+        zero-energy state) ``kappa = 0`` and both twists are ``phi0``.
+    """
+    om = units.one_minus_lam
+    lam = units.lam
+    with np.errstate(invalid="ignore"):
+        kappa = np.sqrt(np.clip(om, 0.0, None) * (1.0 + lam))
+    delta = np.arctan2(kappa, lam)
+    sn, cn = units.sin_pn, np.cos(np.pi / units.n)
+    side = lam > 0.0                      # lambda <= 0: phi1 <= -pi/n, out of the domain anyway
+    den = np.where(side, lam * cn + sn * kappa, 1.0)
+    phi1_wall = np.arctan2(units.lam_minus_sin_pn * (lam + sn) / den, kappa * cn + lam * sn)
+    near_wall = side & (phi1_wall < 0.5 * units.phi0)
+    phi1 = np.where(near_wall, phi1_wall, units.phi0 - delta)
+    phi2 = np.where(near_wall, units.phi_s - phi1_wall, units.phi0 + delta)
+    return phi1, phi2, kappa
+
+
 def zero_energy_states(units: Units):
     """The zero-energy states (2.15)-(2.18).
 
-    ``sin(phi + pi/n) = lambda``; writing ``phi_{1,2} = phi0 -+ delta`` with
-    ``delta = atan2(sqrt((1 - lambda)(1 + lambda)), lambda)`` keeps full
-    accuracy as ``lambda -> 1``, where ``asin`` loses half the digits
-    (``1 - lambda`` is formed from the inputs, :attr:`Units.one_minus_lam`).
+    Twists by :func:`zero_energy_twists` (well-conditioned at ``lambda -> 1``
+    and ``lambda -> sin(pi/n)``); heights by
     ``h_k^2 = c^2 - (R - r)^2 - 4 r R sin^2(phi_k / 2)`` ((2.16), (2.17) with
     ``r^2 + R^2 - 2 r R cos = (R - r)^2 + 4 r R sin^2(phi/2)``).
 
@@ -60,17 +103,16 @@ def zero_energy_states(units: Units):
         Heights (length units) and twists (radians) of states 1 and 2, NaN
         where a state does not exist in the domain.  Within
         ``LAMBDA_ATOL`` of ``lambda = 1`` the two states are one (2.18),
-        returned as state 1 at ``phi0``.
+        returned as state 1 at ``phi0``; within ``LAMBDA_ATOL`` of
+        ``lambda = sin(pi/n)`` the cell is an isosceles trapezoid and the
+        states are exactly at ``phi = 0`` and ``phi_s`` (remark 2.1).
     """
     om = units.one_minus_lam
-    lam = units.lam
     merged = np.abs(om) <= tol.LAMBDA_ATOL
     real = (om >= 0.0) | merged
-    with np.errstate(invalid="ignore"):
-        kappa = np.sqrt(np.clip(om, 0.0, None) * (1.0 + lam))
-    delta = np.where(merged, 0.0, np.arctan2(kappa, lam))
-    phi1 = units.phi0 - delta
-    phi2 = units.phi0 + delta
+    phi1, phi2, kappa = zero_energy_twists(units)
+    phi1 = np.where(merged, units.phi0, phi1)
+    phi2 = np.where(merged, units.phi0, phi2)
     # Isosceles trapezoid (remark 2.1): phi1 = 0 and phi2 = phi_s exactly.
     trap = units.is_trapezoid
     phi1 = np.where(trap, 0.0, phi1)
@@ -85,8 +127,11 @@ def zero_energy_states(units: Units):
     # h^2 = 0 to within its own rounding: the cancellation of the squared
     # lengths, plus the error of phi_k propagated through dh^2/dphi = -2 r R sin(phi)
     # (phi_k = phi0 -+ delta carries an error ~ eps / kappa as the states merge).
+    # In this form the terms that cancel are both at most c^2 (for a state that
+    # exists, (R - r)^2 + 4 r R sin^2(phi/2) = c^2 - h^2), so the scale is c^2,
+    # not c^2 + r^2 + R^2: short creases on wide rings (c << R) keep their heights.
     phi_err = 16.0 * np.finfo(float).eps / np.maximum(kappa, np.sqrt(np.finfo(float).eps))
-    hsq_tol = tol.GEOMETRY_RTOL * units.length_scale_sq[..., None] \
+    hsq_tol = tol.GEOMETRY_RTOL * c * c \
         + 2.0 * units.rR[..., None] * np.abs(np.sin(phi)) * phi_err[..., None]
     h_sq = np.where(np.abs(h_sq) <= hsq_tol, 0.0, h_sq)
     ok = in_domain[..., None] & (h_sq >= 0.0)
@@ -350,7 +395,10 @@ def _stable_states(units: Units) -> StateSet:
     Km = np.where(OK, K, NONE)
     # --- sort by phi, then by h descending; compact to the max count
     order = np.lexsort((-np.nan_to_num(Hm, nan=-np.inf), np.nan_to_num(Pm, nan=np.inf)), axis=-1)
-    take = lambda A: np.take_along_axis(A, order, axis=-1)
+
+    def take(A):
+        return np.take_along_axis(A, order, axis=-1)
+
     Hm, Pm, E, Km = take(Hm), take(Pm), take(E), take(Km)
     width = max(1, int(np.max(np.sum(Km >= 0, axis=-1), initial=0)))
     Hm, Pm, E, Km = Hm[..., :width], Pm[..., :width], E[..., :width], Km[..., :width]

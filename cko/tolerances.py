@@ -23,8 +23,11 @@ __all__ = [
 
 #: Relative tolerance for identities between squared lengths, e.g. the test
 #: ``c == c_fs`` (flat-foldable) or ``h_k**2 == 0`` (a zero-energy state lying
-#: exactly on the folded-flat plane).  Scale: ``c**2 + r**2 + R**2``, the sum
-#: of the magnitudes that cancel in ``h**2 = c**2 - r**2 - R**2 + 2 r R cos``.
+#: exactly on the folded-flat plane).  Scale: the magnitudes that cancel --
+#: ``c**2 + r**2 + R**2`` for ``c**2`` against ``c_fs**2``; for ``h_k**2``,
+#: evaluated as ``(c - |R - r|)(c + |R - r|) - 4 r R sin^2(phi_k / 2)``, only
+#: ``c**2`` (both terms are at most ``c**2``; the larger scale would flatten
+#: every state of a short crease on wide rings, ``c << R``, onto ``h = 0``).
 #: Inputs are doubles (1e-16) and the cancellation costs at most a few
 #: hundred ulps for ``n <= 1000``; 1e-11 leaves three orders of safety while a
 #: user who types ``sqrt(7)`` to 12 significant digits is still told the unit

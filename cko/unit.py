@@ -117,8 +117,18 @@ def alpha_and_convexity(a, b, c, beta):
     """
     a, b, c, beta = np.broadcast_arrays(*(np.asarray(x, float) for x in (a, b, c, beta)))
     d = valley_length(b, c, beta)
+    # Heron, 16 area^2 = ((a + c)^2 - d^2) (d^2 - (a - c)^2), with both factors
+    # formed from the inputs instead of from the rounded d: with
+    # d^2 = (b - c)^2 + 4 b c sin^2(beta/2),
+    #   (a + c)^2 - d^2 = (a + b)(a - b + 2 c) - 4 b c sin^2(beta/2),
+    #   d^2 - (a - c)^2 = (b - a)(b + a - 2 c) + 4 b c sin^2(beta/2).
+    # Where the triangle A1 B2 A2 is nearly flat (a slender cell, beta -> 0,
+    # alpha -> pi) the factors (d + c - a) etc. of the textbook product are
+    # differences of d ~ 1 with its rounding ~1e-16, i.e. all noise once they
+    # are ~beta^2; here e.g. a = b gives d^2 - (a - c)^2 = 4 b c sin^2(beta/2) exactly.
+    s2 = 4.0 * b * c * np.sin(0.5 * beta) ** 2
     with np.errstate(invalid="ignore"):
-        area4 = np.sqrt((d + c + a) * (c + a - d) * (d - c + a) * (d + c - a))   # 4 x area of A1 B2 A2
+        area4 = np.sqrt(((a + b) * (a - b + 2.0 * c) - s2) * ((b - a) * (b + a - 2.0 * c) + s2))   # 4 x area
         g1 = np.arctan2(c * np.sin(beta), b - c * np.cos(beta))                 # angle B1 B2 A1
         g2 = np.arctan2(area4, c * c + d * d - a * a)                           # angle A1 B2 A2
         d2 = np.arctan2(area4, d * d + a * a - c * c)                           # angle B2 A1 A2
@@ -216,7 +226,8 @@ class Units:
         for name, value, ok, cond in checks:
             if not np.all(ok):
                 where, i = _first_bad(~ok)
-                raise InvalidUnitError(f"{name} = {_describe(None, float(value.flat[i]))}{where} violates the condition {cond}")
+                raise InvalidUnitError(f"{name} = {_describe(None, float(value.flat[i]))}{where} "
+                                       f"violates the condition {cond}")
         a, c, d = self.a, self.c, self.d
         exists = (d < a + c) & (d > np.abs(c - a))
         if not np.all(exists):
@@ -292,13 +303,29 @@ class Units:
 
     @cached_property
     def one_minus_lam(self):
-        """``1 - lambda`` evaluated without cancellation of ``lambda`` against 1.
+        """``1 - lambda``, formed from the inputs: ``(a - (b - 2 c cos beta) sin(pi/n)) / a``.
 
-        ``1 - lambda = (a - (b - 2 c cos beta) sin(pi/n)) / a``; the
-        numerator is formed from the inputs so its error is relative to ``a``,
-        not to 1.
+        Its error is ~1e-16 absolute, like ``1 - lambda`` after rounding
+        ``lambda``: the rounding of ``cos beta`` (half an ulp) sets it, and no
+        double-precision form avoids that -- it is the conditioning of
+        ``lambda`` in the inputs, amplified in ``phi_{1,2}`` by
+        ``1 / sqrt(2 (1 - lambda))`` (see ``cko.bench.conditioning``).  It is
+        the quantity of the merge test ``|1 - lambda| <= LAMBDA_ATOL`` (2.18).
         """
         return (self.a - (self.b - 2.0 * self.c * np.cos(self.beta)) * self.sin_pn) / self.a
+
+    @cached_property
+    def lam_minus_sin_pn(self):
+        """``lambda - sin(pi/n)`` evaluated without cancellation against ``sin(pi/n)``.
+
+        ``lambda - sin(pi/n) = (b - a - 2 c cos beta) sin(pi/n) / a``: zero
+        for isosceles trapezoids (remark 2.1).  ``b - a`` is exact for
+        ``b / 2 <= a <= 2 b`` (Sterbenz), so for nearly rectangular cells
+        (``a`` close to ``b``, ``beta`` close to ``pi/2``, or a short crease
+        ``c``) the error is relative to the result, where ``lambda`` rounded
+        first would leave an error ~1e-16 relative to ``sin(pi/n)``.
+        """
+        return (self.b - self.a - 2.0 * self.c * np.cos(self.beta)) * self.sin_pn / self.a
 
     @cached_property
     def c_fs(self):
@@ -333,7 +360,7 @@ class Units:
     def is_trapezoid(self):
         """Isosceles trapezoid cells: ``a = b - 2 c cos beta`` (remark 2.1), to tolerance."""
         from .tolerances import LAMBDA_ATOL
-        return np.abs(self.lam - self.sin_pn) <= LAMBDA_ATOL
+        return np.abs(self.lam_minus_sin_pn) <= LAMBDA_ATOL
 
     @cached_property
     def is_flat_foldable(self):

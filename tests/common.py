@@ -15,21 +15,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from cko.energy import energy_bar, energy_gradient, energy_hessian
+from cko.landscape import grid_local_minima
 from cko.states import zero_energy_states
 from cko.tessellation import Tessellation
 from cko.unit import Units, is_valid_unit
-
-
-def grid_local_minima(E):
-    """Mask of samples not above any of their (up to 8) neighbours, ``E`` of shape (k, m)."""
-    k, m = E.shape
-    pad = np.pad(E, 1, constant_values=np.inf)
-    is_min = np.ones_like(E, dtype=bool)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di or dj:
-                is_min &= E <= pad[1 + di:1 + di + k, 1 + dj:1 + dj + m]
-    return is_min
 
 
 def assert_matches_brute_force(result, args, grid=241):

@@ -167,3 +167,19 @@ def test_cli_least_squares_design_exits_3(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 3 and "surface fit" in p.stderr
     assert (tmp_path / "o" / "design.json").exists()
+
+
+def test_cone_with_two_layers_of_four_cells_is_found_exactly():
+    # Regression (found by `cko bench`: the SLSQP baseline reached it, the
+    # shooting did not): the figure 10(c) cone with m = 2, n = 4 has an exact
+    # developable design whose feasible window of S is only 0.065 rad wide, and
+    # the approximate scan puts its sign change a scan cell away from the exact
+    # one.  Expected: the exact design (rings on the cone, (3.9) to 1e-12 rad,
+    # heights summing to the span), not a refusal and not a near miss.
+    r = solve({"name": "cone-2x4", "kind": "surface", "n": 4, "layers": 2, "developable": True,
+               "surface": {"radius": "(18 - z)/2", "z": [0, 12]}})
+    t = r.tessellation
+    assert r.passed, [c.name for c in r.checks if not c.passed]
+    assert float(np.ptp(t.units.alpha + t.beta)) <= 1e-12
+    assert abs(float(np.sum(t.h1)) - 12.0) <= 1e-12
+    assert np.allclose(t.radii, (18 - t.ring_heights(1)) / 2, rtol=1e-13)

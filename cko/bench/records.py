@@ -59,12 +59,14 @@ class Record:
 
 @dataclass
 class Section:
-    """A suite's part of the report: records, Markdown (headed ``## title``) and plot files."""
+    """A suite's part of the report: records, Markdown (headed ``## title``), plot files and
+    headline sentences (each a measured figure, for the report's summary)."""
 
     title: str
     records: list
     markdown: str
     figures: list = field(default_factory=list)
+    headlines: list = field(default_factory=list)
 
 
 def median_time(fn, repeat):

@@ -18,12 +18,19 @@ import numpy as np
 from ..errors import InfeasibleDesignError
 from ..roots import bracketed_root
 from ..unit import alpha_and_convexity
-from .nondevelopable import layer_geometry, solve_nondevelopable, tessellation_from_rings
+from .nondevelopable import check_tessellation_layers, layer_geometry, solve_nondevelopable, tessellation_from_rings
 
-__all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_SCAN"]
+__all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_SCAN", "EDGE_BISECTIONS"]
 
 #: Trial angle sums scanned for sign changes of the shooting residual.
 S_SCAN = 256
+#: Halvings locating each edge of a feasible window of trial sums: the
+#: scan's widest spacing (~0.08 rad) / 2**30 ~ 1e-10 rad, far below any
+#: window holding a root.
+EDGE_BISECTIONS = 30
+#: Two polished developability constants closer than this (relative) are one
+#: root reached from neighbouring scan cells: Newton polishes them to ~1e-15.
+DEVELOPABLE_ROOT_MERGE = 1e-10
 #: Heights scanned per layer and trial to bracket the first root of ``S_i(h) = S``.
 H_SCAN = 48
 
@@ -40,7 +47,7 @@ def angle_sum(n, surface, z0, R0, h):
     s = np.sin(np.pi / n)
     alpha, convex = alpha_and_convexity(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"])
     with np.errstate(invalid="ignore"):
-        ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1) & convex & (h > 0)
+        ok = (g["phi1"] >= 0.0) & (np.abs(g["cosb"]) < 1) & convex & (h > 0)
     return np.where(ok, alpha + g["beta"], np.nan)
 
 
@@ -110,6 +117,42 @@ def shooting_residual(n, surface, m, S, approx=False):
     return G
 
 
+def _refine_window_edges(n, surface, m, S, G):
+    """Add to the scan ``(S, G)`` the edge points of every feasible window of ``S``.
+
+    ``G`` is NaN where the shooting is infeasible; a window of finite ``G``
+    narrower than the scan's spacing may hold a sign change between its edge
+    and its first sample (figure 10(c) cone with 2 layers of 4 cells: the
+    window is 0.065 rad wide).  Each feasible/infeasible transition of the
+    scan is bisected (all at once, :data:`EDGE_BISECTIONS` halvings) and the
+    finite end point is inserted, so every sign change inside a window is
+    bracketed by finite samples.
+    """
+    fin = np.isfinite(G)
+    k = np.nonzero(fin[:-1] != fin[1:])[0]
+    if k.size == 0:
+        return S, G
+    lo, hi, fin_lo = S[k].copy(), S[k + 1].copy(), fin[k]
+    for _ in range(EDGE_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        same = np.isfinite(shooting_residual(n, surface, m, mid, approx=True)) == fin_lo
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    edge = np.where(fin_lo, lo, hi)
+    Ge = shooting_residual(n, surface, m, edge, approx=True)
+    order = np.argsort(np.concatenate([S, edge]), kind="stable")
+    return np.concatenate([S, edge])[order], np.concatenate([G, Ge])[order]
+
+
+def _exact_bracket(n, surface, m, S, k):
+    """A sign change of the exact shooting residual in scan cell ``k`` or a neighbour; None if none."""
+    lo, hi = max(k - 1, 0), min(k + 2, S.size - 1)
+    G = shooting_residual(n, surface, m, S[lo:hi + 1])
+    for j in sorted(range(hi - lo), key=lambda j: abs(lo + j - k)):     # cell k first
+        if np.isfinite(G[j]) and np.isfinite(G[j + 1]) and G[j] * G[j + 1] <= 0:
+            return S[lo + j], S[lo + j + 1]
+    return None
+
+
 def _system_residual(n, surface, U):
     """Residuals of the developable system for unknowns ``U = (h_1..h_{m-1}, S)``, rows of ``U``.
 
@@ -166,7 +209,7 @@ def _top_radius(n, R0, h, S):
     def f(R1):
         g = layer_geometry(n, np.full_like(R1, R0), R1, np.full_like(R1, h), np.zeros_like(R1))
         alpha, convex = alpha_and_convexity(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"])
-        ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1) & convex
+        ok = (g["phi1"] >= 0.0) & (np.abs(g["cosb"]) < 1) & convex
         return np.where(ok, alpha + g["beta"] - S, np.nan)
 
     v = f(grid)
@@ -215,7 +258,12 @@ def least_squares_developable(surface, n, m):
     """
     from scipy.optimize import least_squares
 
-    start = solve_nondevelopable(surface, n, m)
+    try:
+        start = solve_nondevelopable(surface, n, m)
+    except InfeasibleDesignError as exc:
+        raise InfeasibleDesignError(f"no exact developable design with {m} layers of {n} cells was found, and the "
+                                    f"least-squares search has no start: its start, the non-developable design "
+                                    f"with uniform heights, is infeasible at {exc}") from None
     S0 = float(np.mean(start.units.alpha + start.beta))
     p0 = np.concatenate([[start.radii[0], S0], start.h1[:-1]])
     scale = float(np.max(start.radii))
@@ -237,6 +285,7 @@ def least_squares_developable(surface, n, m):
     if R is None:
         raise InfeasibleDesignError(f"no developable design with {m} layers of {n} cells was found, exact or "
                                     "least-squares")
+    check_tessellation_layers(n, R, h, np.zeros(m))
     return tessellation_from_rings(n, R, h, np.zeros(m), surface.z1)
 
 
@@ -264,7 +313,8 @@ def solve_developable(surface, n, m):
     """
     if not surface.is_monotone():
         raise InfeasibleDesignError("the radius is not monotone in z: a developable CKO tessellation can only "
-                                    "approximate surfaces whose radius is monotone (remark 3.2); use developable: false")
+                                    "approximate surfaces whose radius is monotone (remark 3.2); "
+                                    "use developable: false")
     R_samples, _ = surface.samples()
     if m == 1 or np.ptp(R_samples) <= 1e-12 * np.max(R_samples):
         # One layer has no interior vertex; on a cylinder every layer is a
@@ -272,10 +322,11 @@ def solve_developable(surface, n, m):
         # any heights, and uniform ones are the natural (closed-form) choice.
         t = solve_nondevelopable(surface, n, m, h1=None, h2=0.0)
         return t, [t], True
-    # dense towards S = pi (thin layers, many of them) on both sides
+    # dense towards S = pi (thin layers, many of them) on both sides, and uniform over the whole range
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
-    S = np.concatenate([np.pi - gap[::-1], np.pi + gap])
+    S = np.unique(np.concatenate([np.pi - gap, np.pi + gap, np.linspace(np.pi - 1.5, np.pi + 1.5, S_SCAN)]))
     G = shooting_residual(n, surface, m, S, approx=True)
+    S, G = _refine_window_edges(n, surface, m, S, G)
     sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
     idx = np.nonzero(sign)[0]
     if idx.size == 0:                       # the approximate scan may miss a narrow window: exact scan
@@ -285,25 +336,53 @@ def solve_developable(surface, n, m):
     if idx.size == 0:
         t = least_squares_developable(surface, n, m)
         return t, [t], False
-    branches = []
+    branches, roots = [], []
     for k in idx:
         lo, hi = S[k], S[k + 1]
+        # The approximate scan's sign change can sit up to a scan cell away from
+        # the exact one (interpolated layer heights): polish within the
+        # neighbouring cells as well, and keep only roots that are exact.
+        wide_lo, wide_hi = S[max(k - 1, 0)], S[min(k + 2, S.size - 1)]
         w = G[k] / (G[k] - G[k + 1]) if np.isfinite(G[k + 1]) and G[k] != G[k + 1] else 0.5
         polished = None
         for s0 in (lo + w * (hi - lo), lo, hi):            # interpolated start first, then the bracket ends
             z0 = _march(n, surface, m, np.array([s0]), approx=True)[0][0]
             if np.all(np.isfinite(z0)):
-                polished = _newton_polish(n, surface, np.diff(z0), s0, lo, hi)
+                polished = _newton_polish(n, surface, np.diff(z0), s0, wide_lo, wide_hi)
             if polished is not None:
                 break
         if polished is None:                # fall back to the exact bracketed shooting
-            s_root = bracketed_root(lambda x: shooting_residual(n, surface, m, x), np.array([lo]), np.array([hi]))[0]
+            bracket = _exact_bracket(n, surface, m, S, k)
+            if bracket is None:             # the approximate sign change has no exact counterpart
+                continue
+            s_root = bracketed_root(lambda x: shooting_residual(n, surface, m, x), np.array([bracket[0]]),
+                                    np.array([bracket[1]]))[0]
             z = _march(n, surface, m, np.array([s_root]))[0][0]
             h1 = np.diff(z)
+            if not (np.all(np.isfinite(h1)) and np.all(h1 > 0)):
+                continue
         else:
-            h1, _ = polished
+            h1, s_root = polished
             z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
             z[-1] = surface.z2
-        branches.append(tessellation_from_rings(n, surface.radius(z), h1, np.zeros(m), surface.z1))
-    chosen = min(branches, key=lambda t: float(np.max(t.h1) / np.min(t.h1)))
-    return chosen, branches, True
+        if any(abs(s_root - r) <= DEVELOPABLE_ROOT_MERGE * abs(r) for r in roots):
+            continue                        # the same root reached from a neighbouring bracket
+        roots.append(s_root)
+        branches.append((surface.radius(z), h1))
+    # Every exact branch is a valid tessellation by construction except for one
+    # condition the angle sums do not see: a layer so thin that its two states
+    # have merged (1 - lambda <= LAMBDA_ATOL, (2.18)) is not bistable.  Such
+    # branches are dropped; if none is left, the refusal names that layer.
+    good, refusals = [], []
+    for R, h1 in branches:
+        try:
+            check_tessellation_layers(n, R, h1, np.zeros(m))
+            good.append(tessellation_from_rings(n, R, h1, np.zeros(m), surface.z1))
+        except InfeasibleDesignError as exc:
+            refusals.append(str(exc))
+    if not good:
+        raise InfeasibleDesignError(f"the exact developable design{'s' if len(refusals) > 1 else ''} with {m} "
+                                    f"layers of {n} cells {'are' if len(refusals) > 1 else 'is'} not bistable: "
+                                    + "; ".join(refusals))
+    chosen = min(good, key=lambda t: float(np.max(t.h1) / np.min(t.h1)))
+    return chosen, good, True

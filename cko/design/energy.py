@@ -14,20 +14,26 @@ and the barrier is ``Ubar(h0, phi0) c_i / c_1``.  So:
   in ``P`` on each of the two branches;
 - each later layer is one equation (barrier = target) in ``R_{i+1}``.
 
-Each scalar equation is scanned over its whole feasible interval, every sign
-change (and every sign flip at an extremum between samples) is bracketed and
-polished by Brent's method: all branches are found, none depends on a guess.
+Each scalar equation is scanned over its whole feasible interval, ends
+included, and every sign change between neighbouring samples is bracketed and
+polished: all branches are found, none depends on a guess.  A pair of roots
+closer than one sample spacing (an interior extremum of the barrier grazing
+the target) would be missed; no such extremum was seen: the barrier was
+monotone on both branches of layer 1 for 126 combinations of n (3-50), h1 and
+h2, and along the top radius of a later layer for 224, so the extremes of
+the reachable range are the ends of the interval, where the scan samples
+exactly (the top end, ``phi1 = 0``, is an isosceles trapezoid: see
+:func:`cko.design.nondevelopable.layer_geometry` for its rounding).
 """
 
 from __future__ import annotations
 
-
 import numpy as np
 
-from ..roots import bracketed_root
-
+from .. import tolerances as tol
 from ..energy import energy_bar
 from ..errors import InfeasibleDesignError
+from ..roots import bracketed_root
 from ..states import saddle_point
 from ..unit import Units, alpha_and_convexity
 from .nondevelopable import layer_geometry, tessellation_from_rings
@@ -48,12 +54,15 @@ def layer_barrier(n, R_bottom, R_top, h1, h2, c_ref=1.0):
     """Barrier ``Ubar(h0, phi0) c / c_ref`` of layers built by reduction 1 (vectorised).
 
     Returns ``(barrier, c, beta, phi1, phi2)``; NaN where the layer is not a
-    valid bistable unit (no cell, non-convex cell, or no saddle).
+    valid bistable unit (no cell, non-convex cell, states merged into one
+    (``1 - lambda <= LAMBDA_ATOL``), or no saddle).
     """
     R_bottom, R_top, h1, h2 = np.broadcast_arrays(*(np.asarray(x, float) for x in (R_bottom, R_top, h1, h2)))
     g = layer_geometry(n, R_bottom, R_top, h1, h2)
     s = np.sin(np.pi / n)
-    ok = (g["x"] <= np.cos(np.pi / n)) & (np.abs(g["cosb"]) < 1.0) & np.isfinite(g["c"])
+    # phi1 >= 0 (the tall-layer limit phi1 = 0 included, to rounding) and two distinct states
+    ok = (g["phi1"] >= 0.0) & (g["one_minus_lam"] > tol.LAMBDA_ATOL) & (np.abs(g["cosb"]) < 1.0) \
+        & np.isfinite(g["c"])
     ok &= alpha_and_convexity(2 * R_top * s, 2 * R_bottom * s, np.where(ok, g["c"], 1.0),
                               np.where(ok, g["beta"], 1.0))[1]
     out = np.full(R_bottom.shape, np.nan)
@@ -215,8 +224,9 @@ def solve_energy(n, targets):
     t0 = targets[0]
     first, rng = first_layer_branches(n, t0["h1"], t0["h2"], t0["barrier"])
     if not first:
-        raise InfeasibleDesignError(f"layer 1: barrier {t0['barrier']:g} is not reachable with h1 = {t0['h1']:g}, "
-                                    f"h2 = {t0['h2']:g}, c_1 = 1; achievable barriers: [{rng[0]:.6g}, {rng[1]:.6g}]")
+        # 12 digits: a target just outside the range must not print as its end
+        raise InfeasibleDesignError(f"layer 1: barrier {t0['barrier']:.12g} is not reachable with h1 = {t0['h1']:g}, "
+                                    f"h2 = {t0['h2']:g}, c_1 = 1; achievable barriers: [{rng[0]:.12g}, {rng[1]:.12g}]")
     partial = [list(p) for p in first]
     for i, t in enumerate(targets[1:], start=2):
         grown, ranges = [], []
@@ -227,9 +237,9 @@ def solve_energy(n, targets):
         if not grown:
             lo = min(r[0] for r in ranges)
             hi = max(r[1] for r in ranges)
-            raise InfeasibleDesignError(f"layer {i}: barrier {t['barrier']:g} is not reachable with "
+            raise InfeasibleDesignError(f"layer {i}: barrier {t['barrier']:.12g} is not reachable with "
                                         f"h1 = {t['h1']:g}, h2 = {t['h2']:g} on any branch of the layers below; "
-                                        f"achievable barriers: [{lo:.6g}, {hi:.6g}] (units of EA c_1)")
+                                        f"achievable barriers: [{lo:.12g}, {hi:.12g}] (units of EA c_1)")
         partial = grown[:MAX_BRANCHES]
     branches = [_branch_tessellation(n, rings, targets) for rings in partial]
     key = lambda tt: (round(float(np.max(tt.radii) / np.min(tt.radii)), 9), round(float(np.sum(tt.c)), 9),  # noqa: E731

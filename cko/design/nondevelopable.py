@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import tolerances as tol
 from ..errors import InfeasibleDesignError
 from ..tessellation import Tessellation
 from ..unit import is_valid_unit
 
-__all__ = ["solve_nondevelopable", "layer_geometry", "tessellation_from_rings"]
+__all__ = ["solve_nondevelopable", "layer_geometry", "tessellation_from_rings", "feasibility",
+           "check_tessellation_layers"]
 
 
 def layer_geometry(n, R_bottom, R_top, h1, h2):
@@ -36,20 +38,37 @@ def layer_geometry(n, R_bottom, R_top, h1, h2):
     Returns
     -------
     dict of (m,) arrays
-        ``c``, ``beta``, ``phi1``, ``phi2`` and ``x = cos(phi1 + pi/n)``; NaN
-        where the layer is infeasible (see :func:`feasibility`).
+        ``c``, ``beta``, ``phi1``, ``phi2``, ``x = cos(phi1 + pi/n)``, ``cosb``
+        and ``one_minus_lam`` (``1 - lambda``); NaN where the layer is
+        infeasible (see :func:`feasibility`).
+
+    Notes
+    -----
+    Two limits are evaluated in well-conditioned forms:
+
+    - tall layers, ``h1^2 - h2^2 -> 4 R_i R_{i+1} cos^2(pi/n)``: ``phi1 -> 0``
+      (an isosceles trapezoid, remark 2.1).  A ``phi1`` that comes out
+      negative by no more than ``ANGLE_ATOL`` is the rounding of that limit
+      and is set to 0 exactly (``lambda = sin(pi/n)``), instead of being
+      refused as a negative twist;
+    - thin layers, ``x -> 0``: ``lambda = sin(acos x) = sqrt((1 - x)(1 + x))``
+      and ``1 - lambda = x^2 / (1 + lambda)``, which keeps full relative
+      accuracy where ``1 - sin(acos x)`` is all rounding (``x < 1e-8``).
     """
     sn, cn = np.sin(np.pi / n), np.cos(np.pi / n)
     x = (h1 * h1 - h2 * h2) / (4.0 * R_bottom * R_top * cn)
     with np.errstate(invalid="ignore"):
         theta = np.arccos(np.clip(x, -1.0, 1.0))            # phi1 + pi/n
         phi1 = theta - np.pi / n
-        lam = np.sin(theta)
+        wall = (phi1 < 0.0) & (phi1 >= -tol.ANGLE_ATOL)      # the tall-layer limit, to rounding
+        phi1 = np.where(wall, 0.0, phi1)
+        lam = np.where(wall, sn, np.sqrt(np.clip((1.0 - x) * (1.0 + x), 0.0, None)))   # sin(theta)
+        one_minus_lam = np.where(wall, 1.0 - sn, x * x / (1.0 + lam))
         c = np.sqrt(h1 * h1 + (R_bottom - R_top) ** 2 + 4.0 * R_bottom * R_top * np.sin(0.5 * phi1) ** 2)
         cosb = (R_bottom * sn - lam * R_top) / c
         beta = np.arccos(np.clip(cosb, -1.0, 1.0))
     phi2 = np.pi - 2.0 * np.pi / n - phi1
-    return {"x": x, "c": c, "beta": beta, "phi1": phi1, "phi2": phi2, "cosb": cosb}
+    return {"x": x, "c": c, "beta": beta, "phi1": phi1, "phi2": phi2, "cosb": cosb, "one_minus_lam": one_minus_lam}
 
 
 def tessellation_from_rings(n, R, h1, h2, z0=0.0):
@@ -62,31 +81,59 @@ def tessellation_from_rings(n, R, h1, h2, z0=0.0):
 def feasibility(n, R_bottom, R_top, h1, h2, geom):
     """First violated condition of each layer, or None: a list of str/None.
 
-    The conditions are evaluated for all layers at once; messages are only
-    formatted for the failing ones.
+    The conditions, in order: ``h1 > h2 >= 0``; a deployed twist in the
+    domain (``phi1 >= 0``, i.e. ``h1^2 - h2^2 <= 4 R_i R_{i+1} cos^2(pi/n)``
+    to ``ANGLE_ATOL``; (3.3) alone only needs ``cos(pi/n)``, but then
+    ``phi1 < 0``, outside (2.6)); two distinct states (``1 - lambda >
+    LAMBDA_ATOL``: thinner layers have their states merged into one, (2.18));
+    a cell angle from (3.3); a convex cell.  The conditions are evaluated for
+    all layers at once; messages are only formatted for the failing ones.
     """
     cn, sn = np.cos(np.pi / n), np.sin(np.pi / n)
     bad_h = ~((h1 > h2) & (h2 >= 0))
-    bad_twist = geom["x"] > cn
+    bad_twist = ~(geom["phi1"] >= 0.0)
+    bad_merge = ~bad_twist & ~(geom["one_minus_lam"] > tol.LAMBDA_ATOL)
     bad_beta = ~(np.abs(geom["cosb"]) < 1.0)
-    ok_so_far = ~(bad_h | bad_twist | bad_beta)
+    ok_so_far = ~(bad_h | bad_twist | bad_merge | bad_beta)
     bad_cell = np.zeros_like(bad_h)
     if np.any(ok_so_far):
         bad_cell[ok_so_far] = ~is_valid_unit(n, 2 * R_top[ok_so_far] * sn, 2 * R_bottom[ok_so_far] * sn,
                                              geom["c"][ok_so_far], geom["beta"][ok_so_far])
     out = [None] * len(h1)
-    for i in np.flatnonzero(bad_h | bad_twist | bad_beta | bad_cell):
+    for i in np.flatnonzero(bad_h | bad_twist | bad_merge | bad_beta | bad_cell):
+        k = h1[i] ** 2 - h2[i] ** 2
         if bad_h[i]:
             out[i] = f"heights must satisfy h1 > h2 >= 0 (h1 = {h1[i]:.6g}, h2 = {h2[i]:.6g})"
         elif bad_twist[i]:
             lim = 4.0 * R_bottom[i] * R_top[i] * cn * cn
-            out[i] = (f"h1^2 - h2^2 = {h1[i] ** 2 - h2[i] ** 2:.6g} exceeds 4 R_i R_(i+1) cos^2(pi/n) = {lim:.6g}: "
-                      f"the deployed twist phi1 would be negative (outside 0 <= phi <= phi_s, (2.6))")
+            # 12 digits and the excess: a layer just outside the limit must not print as equal to it
+            why = ("the deployed twist phi1 would be negative (outside 0 <= phi <= phi_s, (2.6))"
+                   if geom["x"][i] <= 1.0 else
+                   f"it even exceeds 4 R_i R_(i+1) cos(pi/n) = {lim / cn:.12g}, so (3.2)-(3.5) have no real twist")
+            out[i] = (f"h1^2 - h2^2 = {k:.12g} exceeds 4 R_i R_(i+1) cos^2(pi/n) = {lim:.12g} "
+                      f"by {k / lim - 1.0:.3g} (relative; R_i = {R_bottom[i]:.12g}, R_(i+1) = {R_top[i]:.12g}, "
+                      f"h1 = {h1[i]:.12g}, h2 = {h2[i]:.12g}): {why}")
+        elif bad_merge[i]:
+            x_min = np.sqrt(tol.LAMBDA_ATOL * (2.0 - tol.LAMBDA_ATOL))     # 1 - sqrt(1 - x^2) = LAMBDA_ATOL
+            k_min = x_min * 4.0 * R_bottom[i] * R_top[i] * cn
+            out[i] = (f"too thin to be bistable: h1^2 - h2^2 = {k:.6g} against rings R_i = {R_bottom[i]:.6g}, "
+                      f"R_(i+1) = {R_top[i]:.6g} gives 1 - lambda = {geom['one_minus_lam'][i]:.3g} <= "
+                      f"{tol.LAMBDA_ATOL:g}: the deployed and folded states (twists {geom['phi1'][i]:.9g} and "
+                      f"{geom['phi2'][i]:.9g} rad) merge into one (2.18); h1^2 - h2^2 must exceed {k_min:.6g} "
+                      f"(taller or fewer layers)")
         elif bad_beta[i]:
             out[i] = f"no cell angle: cos(beta) = {geom['cosb'][i]:.6g} from (3.3) is outside (-1, 1)"
         else:
             out[i] = "the cell would not be a convex quadrilateral"
     return out
+
+
+def check_tessellation_layers(n, R, h1, h2):
+    """Raise :class:`InfeasibleDesignError` naming the first layer of rings ``R`` that fails :func:`feasibility`."""
+    geom = layer_geometry(n, R[:-1], R[1:], h1, h2)
+    for i, why in enumerate(feasibility(n, R[:-1], R[1:], h1, h2, geom)):
+        if why:
+            raise InfeasibleDesignError(f"layer {i + 1}: {why}")
 
 
 def solve_nondevelopable(surface, n, m, h1=None, h2=0.0):
@@ -119,8 +166,5 @@ def solve_nondevelopable(surface, n, m, h1=None, h2=0.0):
     z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
     z[-1] = surface.z2
     R = surface.radius(z)                                   # (3.7): rings on the surface
-    geom = layer_geometry(n, R[:-1], R[1:], h1, h2)
-    for i, why in enumerate(feasibility(n, R[:-1], R[1:], h1, h2, geom)):
-        if why:
-            raise InfeasibleDesignError(f"layer {i + 1}: {why}")
+    check_tessellation_layers(n, R, h1, h2)
     return tessellation_from_rings(n, R, h1, h2, surface.z1)

@@ -154,7 +154,8 @@ def _solve_energy(spec, method="auto"):
     checks = design_checks(chosen) + [energy_targets_met(chosen, targets)]
     records = []
     for b in branches:
-        ok = all(c.passed for c in design_checks(b) + [energy_targets_met(b, targets)])
+        branch_checks = checks if b is chosen else design_checks(b) + [energy_targets_met(b, targets)]
+        ok = all(c.passed for c in branch_checks)
         records.append({"radii": [float(x) for x in b.radii], "c": [float(x) for x in b.c],
                         "valid": ok, "chosen": b is chosen})
     solver = {"method": label, "seconds": seconds,

@@ -43,6 +43,7 @@ class _Plan:
     slab: tuple | None              # shell, hinged: the solid is cut to z0 <= z <= z1 (flat ends)
     volume_upper: float             # sum of the parts' volumes, mm^3
     cut: dict                       # shell, hinged: prism index -> points of the prism with corners cut (facets.py)
+    groups: list                    # shell, hinged: the parts (cut) as quadrature groups, for the volume check
 
 
 def _plan(mesh, scale_mm, options):
@@ -69,17 +70,18 @@ def _plan(mesh, scale_mm, options):
         uncut = _part_groups(bottom, top, {}, joints)
         cut = _corner_cuts(bottom, top, np.asarray(mesh.faces), first, half, uncut, slab,
                            tol.SOLID_SKIN_CROSSING_RTOL * half)
-        upper = float(sum(g.volumes.sum() for g in (_part_groups(bottom, top, cut, joints) if cut else uncut)))
+        groups = _part_groups(bottom, top, cut, joints) if cut else uncut     # shared with the volume check
+        upper = float(sum(g.volumes.sum() for g in groups))
         reach = opt.thickness_mm / 2 if opt.mode == "shell" else math.hypot(opt.thickness_mm / 2,
                                                                              PANEL_OVERHANG * opt.web_mm)
-        return _Plan(opt, 1 - chi, reach, bottom, top, n_panels, joints, slab, upper, cut)
+        return _Plan(opt, 1 - chi, reach, bottom, top, n_panels, joints, slab, upper, cut, groups)
     rb, rj = _truss_radii(fc, V, E, opt)
     opt = SolidOptions(mode="truss", thickness_mm=opt.thickness_mm, gap_mm=opt.gap_mm, web_mm=opt.web_mm,
                        bar_radius_mm=rb, joint_radius_mm=rj, segments=opt.segments)
     L = np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)
     bars = 0.5 * opt.segments * rb ** 2 * math.sin(2 * math.pi / opt.segments) * float(np.sum(L))
     joints = float(_ok(m3.Manifold.sphere(rj, opt.segments), "joint template").volume()) * len(V)
-    return _Plan(opt, len(E) - len(V) + 1, max(rb, rj), None, None, 0, [], None, bars + joints, {})
+    return _Plan(opt, len(E) - len(V) + 1, max(rb, rj), None, None, 0, [], None, bars + joints, {}, [])
 
 
 def _volume_lower_bound(plan, parts):
@@ -93,8 +95,17 @@ def _volume_lower_bound(plan, parts):
     if opt.mode == "truss":
         return float(_ok(m3.Manifold.sphere(opt.joint_radius_mm, opt.segments), "joint template").volume()) \
             * len(parts["joints"])
-    cut = [_trim(p, plan.slab, "panel").volume() if plan.slab else p.volume() for p in parts["panels"]]
+    # only the panels reaching past an end plane are cut (a cut copy of any other is the panel itself)
+    cut = [_trim(p, plan.slab, "panel").volume() if _crosses(p, plan.slab) else p.volume() for p in parts["panels"]]
     return float(np.sum(cut)) if opt.mode == "hinged" else float(np.max(cut))
+
+
+def _crosses(man, slab):
+    """Whether ``man`` reaches below ``z0`` or above ``z1`` of ``slab`` (None: no slab, False)."""
+    if slab is None:
+        return False
+    box = man.bounding_box()
+    return box[2] < slab[0] or box[5] > slab[1]
 
 
 def resolve_options(mesh: FacetMesh, *, scale_mm, options: SolidOptions = SolidOptions()) -> SolidOptions:

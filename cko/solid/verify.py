@@ -10,7 +10,7 @@ import numpy as np
 from .. import tolerances as tol
 from ..checks import Check
 from .facets import _design_bbox
-from .volume import _part_groups, _union_volume_quadrature
+from .volume import _union_volume_quadrature
 
 
 def _checks(solid, mesh, scale_mm, plan, volume_lower):
@@ -38,8 +38,7 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
     checks.append(Check("volume positive and within the union bounds (relative violation)",
                         vol > 0 and rel <= bound_tol, rel, bound_tol))
     if plan.bottom is not None:
-        groups = _part_groups(plan.bottom, plan.top, plan.cut, plan.joints)
-        est, se, _ = _union_volume_quadrature(groups, plan.slab)
+        est, se, _ = _union_volume_quadrature(plan.groups, plan.slab)    # the parts the plan measured
         err = abs(vol - est) / est
         vtol = max(tol.SOLID_VOLUME_RTOL, 6 * se / est)
         checks.append(Check("volume equals the quadrature of the parts' union (relative error)",

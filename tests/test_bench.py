@@ -1,0 +1,119 @@
+"""`cko bench --quick`: it runs, writes a complete report, and its accuracy figures hold.
+
+No timing is asserted (the machine is shared); the errors are.
+"""
+
+import json
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cko.bench import SUITES
+
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    p = subprocess.run([sys.executable, "-m", "cko", "bench", "--quick", "--out", str(out)], capture_output=True,
+                       text=True, timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
+    with open(out / "bench.json") as f:
+        doc = json.load(f)
+    return out, doc, p
+
+
+def test_quick_bench_writes_report_and_records(quick):
+    out, doc, p = quick
+    assert "REPORT.md" in p.stdout and "cko bench:" in p.stderr             # progress on stderr
+    assert set(doc["suites"]) == set(SUITES)
+    keys = {"section", "problem", "method", "sizes", "seconds", "runs", "error", "error_definition", "extra"}
+    assert doc["records"] and all(keys <= set(r) for r in doc["records"])
+    assert all(r["error_definition"] for r in doc["records"] if r["error"] is not None)
+    assert {"cpu", "cores", "python", "libraries"} <= set(doc["machine"])
+    report = (out / "REPORT.md").read_text()
+    assert report.startswith("<!-- regenerate: cko bench --out bench/report -->")
+    for s in doc["suites"].values():
+        assert f"## {s['title']}" in report
+        assert s["headlines"], s["title"]
+
+
+def test_every_plot_is_a_real_non_blank_png(quick):
+    import matplotlib.image as mpimg
+
+    out, doc, _ = quick
+    report = (out / "REPORT.md").read_text()
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", report)
+    listed = [f for s in doc["suites"].values() for f in s["figures"]]
+    assert linked and set(linked) == set(listed)
+    for name in linked:
+        img = mpimg.imread(out / name)
+        assert img.shape[0] > 200 and img.shape[1] > 300
+        assert float(np.std(img[..., :3])) > 0.02, name                 # not a blank canvas
+
+
+def test_solvers_are_exact_where_the_baseline_is_approximate(quick):
+    _, doc, _ = quick
+    rs = [r for r in doc["records"] if r["section"] == "solvers"]
+    ours = [r for r in rs if r["method"] == "auto" and r["error"] is not None]
+    base = [r for r in rs if r["method"] == "baseline"]
+    assert len(ours) >= 15
+    # exact designs: the paper's equations re-evaluated hold to rounding
+    assert max(r["error"] for r in ours) < 1e-12
+    assert all(r["extra"]["status"] == "ok" for r in ours)
+    # every problem compared with the baseline on the same sizes in the same run; the baseline either
+    # answers (with an error no better than cko's) or is refused with the reason
+    assert {r["problem"] for r in base} == {r["problem"] for r in ours}
+    pairs = {(r["problem"], r["sizes"]["m"], r["sizes"]["n"]) for r in base}
+    assert pairs <= {(r["problem"], r["sizes"]["m"], r["sizes"]["n"]) for r in ours}
+    for r in base:
+        assert r["error"] is not None or r["extra"]["reason"], r
+    answered = [r for r in base if r["error"] is not None]
+    assert len(answered) >= 2 and min(r["error"] for r in answered) > max(x["error"] for x in ours)
+
+
+def test_unit_closed_forms_beat_every_grid_on_error(quick):
+    _, doc, _ = quick
+    rs = [r for r in doc["records"] if r["section"] == "units"]
+    for quantity in ("states", "barrier", "tension path"):
+        ours = [r["error"] for r in rs if r["extra"]["quantity"] == quantity and r["method"].startswith("cko")]
+        grid = [r["error"] for r in rs if r["extra"]["quantity"] == quantity and not r["method"].startswith("cko")
+                and r["error"] is not None]
+        assert ours and grid
+        assert max(ours) < 1e-12 and min(grid) > 1e3 * max(ours), quantity
+
+
+def test_surface_meridian_error_falls_with_layers(quick):
+    _, doc, _ = quick
+    rs = [r for r in doc["records"] if r["section"] == "surfaces" and r["error"] is not None]
+    by = {}
+    for r in rs:
+        by.setdefault(r["problem"], []).append((r["sizes"]["m"], r["error"]))
+    for problem, pts in by.items():
+        pts.sort()
+        errs = [e for _, e in pts]
+        if max(errs) > 1e-12:                       # the cone is exact at every m
+            assert errs[-1] < 0.25 * errs[0], problem
+        assert all(r["extra"]["ring_error"] < 1e-9 for r in rs if r["problem"] == problem and r["sizes"]["m"] > 2)
+
+
+def test_fabrication_records_verified_outputs(quick):
+    _, doc, _ = quick
+    rs = [r for r in doc["records"] if r["section"] == "fabrication"]
+    steps = {r["method"] for r in rs}
+    assert {"crease pattern", "DXF (line creases)", "DXF (perforated creases)", "FOLD",
+            "total: default cko fabricate"} <= steps and any(s.startswith("solid") for s in steps)
+    for r in rs:
+        if "checks" in r["extra"]:
+            assert r["extra"]["checks_passed"] == r["extra"]["checks"] > 0, r["method"]
+
+
+def test_unknown_suite_is_refused_with_exit_2(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "cko", "bench", "--quick", "--out", str(tmp_path / "b"),
+                        "--suites", "solvers,nonsense"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "nonsense" in p.stderr and "Traceback" not in p.stderr
+    assert not os.path.exists(tmp_path / "b" / "REPORT.md")
