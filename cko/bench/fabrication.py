@@ -144,8 +144,8 @@ def _headlines(records):
         total = next(r for r in at if r.method.startswith("total"))
         slowest = max((r for r in at if not r.method.startswith("total")), key=lambda r: r.seconds)
         out.append(f"Fabrication, {problem}, {at[0].sizes['m']} x {at[0].sizes['n']}: a default `cko fabricate` "
-                   f"takes {fmt(total.seconds)} s, all files verified; the slowest single output is "
-                   f"{slowest.method} ({fmt(slowest.seconds)} s).")
+                   f"takes {fmt(total.seconds)} s, all files verified; of the outputs timed one by one the slowest "
+                   f"is {slowest.method} ({fmt(slowest.seconds)} s).")
     return out
 
 

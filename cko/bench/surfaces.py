@@ -165,8 +165,8 @@ def _markdown(records, figures, layers, cells):
              "rounding level (< 1e-12 of the radius) for every exact design; shown in brackets where it is not.  "
              f"Facet error: {FACET_ERROR}.", "",
              "The facet error has a floor that layers do not lower: thin layers twist by phi1 -> pi/2 - pi/n "
-             "(2.12), and a facet spanning that twist cuts inside the surface by up to "
-             "R (1 - cos((phi1 + 2 pi/n)/2)) (0.41 R at n = 10; every measured facet error is below this bound).  "
+             "(2.12), and a facet spanning that twist cuts inside the surface by up to about "
+             f"R (1 - cos((phi1 + 2 pi/n)/2)) (0.41 R at n = 10); {_twist_bound_count(records)}.  "
              "It is the folded tube's faceting, not a solver error.", ""]
     for label, developable, _ in SURFACES:
         rs = [r for r in records if r.problem == label]
@@ -212,6 +212,22 @@ def _markdown(records, figures, layers, cells):
             lines.append(f"- {r.problem}, m = {r.sizes['m']}, n = {r.sizes['n']}: {r.extra['reason']}")
         lines.append("")
     return "\n".join(lines)
+
+
+def twist_sag(r):
+    """``1 - cos((phi1_max + 2 pi/n)/2)``: the twist's share of the facet error of record ``r`` (relative)."""
+    return 1.0 - np.cos((r.extra["max_twist"] + 2.0 * np.pi / r.sizes["n"]) / 2.0)
+
+
+def _twist_bound_count(records):
+    rs = [r for r in records if r.error is not None]
+    below = [r for r in rs if r.extra["facet_error"] <= twist_sag(r)]
+    above = [r for r in rs if r.extra["facet_error"] > twist_sag(r)]
+    text = f"{len(below)} of {len(rs)} measured facet errors are within it"
+    if above:
+        text += (f"; the other {len(above)} (m <= {max(r.sizes['m'] for r in above)}) are coarse designs where the "
+                 "meridian chord between rings adds to it")
+    return text
 
 
 def growth_order(ms, errors):
