@@ -8,6 +8,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,11 +17,16 @@ from cko.bench import SUITES
 
 
 
+#: The README's command (section "Speed and accuracy"); run here with outputs/ moved to a temporary directory.
+BENCH_QUICK = "cko bench --quick --out outputs/bench"
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bench")
-    p = subprocess.run([sys.executable, "-m", "cko", "bench", "--quick", "--out", str(out)], capture_output=True,
-                       text=True, timeout=900)
+    root = tmp_path_factory.mktemp("bench")
+    out = root / "bench"
+    p = subprocess.run(BENCH_QUICK.replace("outputs/", f"{root}/").split(), capture_output=True, text=True,
+                       timeout=900)
     assert p.returncode == 0, p.stderr[-3000:]
     with open(out / "bench.json") as f:
         doc = json.load(f)
@@ -30,6 +36,7 @@ def quick(tmp_path_factory):
 def test_quick_bench_writes_report_and_records(quick):
     out, doc, p = quick
     assert "REPORT.md" in p.stdout and "cko bench:" in p.stderr             # progress on stderr
+    assert BENCH_QUICK in (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert set(doc["suites"]) == set(SUITES)
     keys = {"section", "problem", "method", "sizes", "seconds", "runs", "error", "error_definition", "extra"}
     assert doc["records"] and all(keys <= set(r) for r in doc["records"])

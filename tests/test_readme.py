@@ -42,12 +42,13 @@ def test_fabrication_example_runs(tmp_path):
 
 
 def test_every_readme_command_is_run_by_a_test_or_ci():
+    from test_bench import BENCH_QUICK
     from test_workflow import EXAMPLE_RUN, MAIN_JOB, REPORT, SLURM_DRY_RUN
 
     commands = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
     ci = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
     fabricate = [c for c in commands if "cko fabricate" in c]          # test_fabrication_example_runs
     install_main = f"pip install -e . && {MAIN_JOB}"                   # test_main_job_runs_the_paper_catalog
-    known = {install_main, EXAMPLE_RUN, REPORT, SLURM_DRY_RUN, *fabricate}
+    known = {install_main, EXAMPLE_RUN, REPORT, SLURM_DRY_RUN, BENCH_QUICK, *fabricate}
     for c in commands:
         assert c in known or c in ci, c

@@ -39,9 +39,11 @@ LAYERS = (2, 6, 12, 24, 50, 100)
 CELLS = (4, 6, 10, 20, 40)
 QUICK_LAYERS = (2, 6, 12)
 QUICK_CELLS = (4, 10)
-#: The baseline's seconds grow about like m**2 (SLSQP on 5 m + 1 variables; measured 1.9 from m = 50 to 100):
-#: a size whose predicted time exceeds the budget is skipped, not started.
-BASELINE_GROWTH = 2.0
+#: The baseline's seconds grow about like m**1.5 (SLSQP on 5 m + 1 variables: measured exponents 0.8 from
+#: m = 2 to 12 and 1.9 from 50 to 100): a size whose predicted time exceeds the budget is skipped, not started.
+BASELINE_GROWTH = 1.5
+#: Seconds one baseline run may be expected to take (see :data:`BASELINE_GROWTH`).
+BASELINE_BUDGET_S = 45.0
 
 #: Cycle of per-layer energy targets (figure 11: h1, h2 in units of c_1, barrier U/(EA c_1)).
 ENERGY_TARGETS = ({"h1": 0.8, "h2": 0.2, "barrier": 1e-3}, {"h1": 0.6, "h2": 0.0, "barrier": 5e-4},
@@ -140,9 +142,9 @@ def solvers_section(out_dir, quick=False, progress=None, budget_s=None):
         ``n = 10`` (for CI).
     budget_s : float or None
         The baseline skips a size (per problem and ``n``) whose time,
-        extrapolated from its last run as ``m**2``
-        (:data:`BASELINE_GROWTH`), exceeds this (default 30 s; quick: one
-        size only).
+        extrapolated from its last run as ``m**1.5``
+        (:data:`BASELINE_GROWTH`), exceeds this (default
+        :data:`BASELINE_BUDGET_S`; quick: one size only).
 
     Returns
     -------
@@ -150,7 +152,7 @@ def solvers_section(out_dir, quick=False, progress=None, budget_s=None):
     """
     say = progress or (lambda msg: None)
     layers, cells = (QUICK_LAYERS, QUICK_CELLS) if quick else (LAYERS, CELLS)
-    budget = 30.0 if budget_s is None else budget_s
+    budget = BASELINE_BUDGET_S if budget_s is None else budget_s
     repeat = 3 if quick else 5
     records = []
     solve(problem_spec("non-developable", 2, 4))                 # warm-up: imports outside the timings
