@@ -19,7 +19,7 @@ import numpy as np
 from . import tolerances as tol
 from .checks import Check
 from .files import atomic_path
-from .mesh import EDGE_KINDS
+from .mesh import EDGE_KINDS, LazyGeometry
 
 __all__ = ["fold_document", "fold_isometry", "write_fold", "SHEET_GAP_MM"]
 
@@ -39,7 +39,7 @@ def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
         State of the folded-form frame (default deployed).
     geometry : LazyGeometry or None
         Shared 3D geometry of ``t`` (its vertices of ``states`` are the only
-        3D quantity used); default ``t.vertices(states)``.  The crease
+        3D quantity used); default a private one.  The crease
         pattern frame is the pattern's own layout, never recomputed.
 
     Returns
@@ -50,7 +50,8 @@ def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
     from . import __version__
 
     W, _ = pattern.sheet_mm
-    V3 = (t.vertices(states) if geometry is None else geometry.vertices(states)).reshape(-1, 3) * pattern.scale_mm
+    geometry = LazyGeometry(t) if geometry is None else geometry
+    V3 = geometry.vertices(states).reshape(-1, 3) * pattern.scale_mm
     coords2, coords3, edges, assign, fold, kind, faces, piece_of_face, vid = [], [], [], [], [], [], [], [], []
     base = 0
     for k, p in enumerate(pattern.pieces):

@@ -236,8 +236,3 @@ class LazyGeometry:
         return self._get("facet mesh", states, lambda: facet_mesh(self.tessellation, states,
                                                                    vertices=self.vertices(states),
                                                                    angles=self.fold_angles(states)))
-
-    @property
-    def built(self):
-        """What has been built so far: ``[(what, states), ...]`` in order."""
-        return list(self._cache)

@@ -145,12 +145,6 @@ def test_energy_solve_builds_no_fabrication_geometry(monkeypatch):
     assert calls.count["vertices"] == 0                     # the checks compare rings, not 3D vertices
 
 
-def test_energy_solve_builds_no_3d_vertices(monkeypatch):
-    calls = _counting(monkeypatch)
-    cko.solve(ENERGY)
-    assert calls.count["vertices"] == 0
-
-
 # ---------------------------------------------------------------------- fabricate
 def _assert_each_state_once(calls, label):
     states = [{"deployed": 1, "folded": 2}[s] if isinstance(s, str) else int(s) for s in calls.states.get(label, [])]

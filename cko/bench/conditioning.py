@@ -287,7 +287,7 @@ def _plot(rows, path):
     plt.close(fig)
 
 
-def conditioning_section(out_dir: str, quick: bool = False) -> Section:
+def conditioning_section(out_dir: str, quick: bool = False, progress=None) -> Section:
     """Sweep each better-conditioned form against its textbook formula; write ``conditioning.png``.
 
     Parameters
@@ -296,6 +296,8 @@ def conditioning_section(out_dir: str, quick: bool = False) -> Section:
         Directory for the plot (created if missing).
     quick : bool
         Every other point of each sweep (the extremes kept).
+    progress : callable or None
+        Called with a short message as the sweep starts.
 
     Returns
     -------
@@ -305,6 +307,8 @@ def conditioning_section(out_dir: str, quick: bool = False) -> Section:
         the time of one double-precision evaluation of both forms (s).
     """
     os.makedirs(out_dir, exist_ok=True)
+    if progress:
+        progress("conditioning: textbook and cko forms against 50-digit references")
     records, rows = [], []
     md = ["## Conditioning: better-conditioned forms", "",
           "Where a formula of the paper loses digits near a degenerate unit, cko evaluates a rearranged form. "

@@ -25,6 +25,7 @@ from ..fabricate import FabricationOptions, fabricate_design
 from ..fold import fold_document, write_fold
 from ..mesh import facet_mesh
 from .plots import loglog_plot
+from .problems import FIG8A, FIG10A, surface_spec
 from .records import Record, Section, median_time
 
 __all__ = ["fabrication_section", "SIZES", "QUICK_SIZES"]
@@ -39,10 +40,8 @@ CHECKS = "every file re-read and verified inside the timed step (checks passed /
 
 def _spec(m, n, developable):
     if developable:
-        return {"name": f"f10a-{m}x{n}", "kind": "surface", "n": n, "layers": m, "developable": True,
-                "surface": {"radius": "54/(z + 6)", "z": [0, 12]}}
-    return {"name": f"f8a-{m}x{n}", "kind": "surface", "n": n, "layers": m,
-            "surface": {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-5, 5]}}
+        return surface_spec("f10a", FIG10A, m, n, developable=True)
+    return surface_spec("f8a", FIG8A, m, n)
 
 
 def _scale(t, solids):

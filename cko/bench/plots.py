@@ -7,14 +7,14 @@ import numpy as np
 __all__ = ["loglog_plot", "figure", "save"]
 
 
-def figure(width=7.0, height=4.5):
-    """A new matplotlib figure and axes on the Agg backend (no display needed)."""
+def figure(width=7.0, height=4.5, ncols=1):
+    """A new matplotlib figure and ``ncols`` axes (sharing y) on the Agg backend (no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt.subplots(figsize=(width, height))
+    return plt.subplots(1, ncols, figsize=(width, height), sharey=ncols > 1)
 
 
 def save(fig, path):

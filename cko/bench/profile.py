@@ -36,18 +36,18 @@ import tempfile
 import time
 from collections import Counter, defaultdict
 
+from .problems import FIG8A, surface_spec
 from .records import Record, Section, machine_info
 
 __all__ = ["profile_section", "GeometryInstrument", "instrumented", "FULL", "QUICK", "BUILDERS", "STAGES",
            "ALLOWED"]
 
-SURFACE = {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-5, 5]}
 #: The profiled design: figure 8(a) hyperboloid, 20 layers x 40 cells, at 40 mm per unit.  The strips
 #: are 1.65 m long at that scale, so the sheet is a large laser bed (1700 x 1000 mm) rather than A3.
-FULL = {"spec": {"name": "f8a-20x40", "kind": "surface", "n": 40, "layers": 20, "surface": SURFACE},
+FULL = {"spec": surface_spec("f8a", FIG8A, 20, 40),
         "scale_mm": 40.0, "sheet_mm": (1700.0, 1000.0)}
 #: Quick mode: 6 layers x 10 cells at 5 mm per unit on the default A3 sheet.
-QUICK = {"spec": {"name": "f8a-6x10", "kind": "surface", "n": 10, "layers": 6, "surface": SURFACE},
+QUICK = {"spec": surface_spec("f8a", FIG8A, 6, 10),
          "scale_mm": 5.0, "sheet_mm": None}
 
 TITLE = "Profile: cko design + cko fabricate, 20 x 40"
@@ -385,12 +385,13 @@ def _geometry_table(counts):
     return "\n".join(lines), all_ok
 
 
-def profile_section(out_dir: str, quick: bool = False) -> Section:
+def profile_section(out_dir: str, quick: bool = False, progress=None) -> Section:
     """Profile ``cko design`` + ``cko fabricate`` (default options) on the 20 x 40 design (quick: 6 x 10).
 
     Writes ``profile_stages.png`` (bar chart of the stage times),
     ``profile.pstats`` and ``profile.txt`` (the cProfile run) into
     ``out_dir``; all other files live in a temporary directory.
+    ``progress``, if given, is called with a short message as the runs start.
 
     Returns
     -------
@@ -403,6 +404,8 @@ def profile_section(out_dir: str, quick: bool = False) -> Section:
     spec = case["spec"]
     m, n = spec["layers"], spec["n"]
     os.makedirs(out_dir, exist_ok=True)
+    if progress:
+        progress(f"profile: cko design + cko fabricate, {m} x {n}, plain and under cProfile")
     imports = _import_libraries()
     with tempfile.TemporaryDirectory(prefix="cko-profile-") as tmp:
         with instrumented() as inst:

@@ -29,15 +29,6 @@ SUITES = {
 REGENERATE = "cko bench --out bench/report"
 
 
-def _call(fn, out, quick, progress):
-    import inspect
-
-    kw = {"quick": quick}
-    if "progress" in inspect.signature(fn).parameters:
-        kw["progress"] = progress
-    return fn(out, **kw)
-
-
 def run_bench(out, quick=False, suites=None, progress=None):
     """Run the benchmark and write ``out/bench.json``, ``out/REPORT.md`` and the plots.
 
@@ -82,7 +73,7 @@ def run_bench(out, quick=False, suites=None, progress=None):
         timed_say(f"suite {name}")
         fn = getattr(importlib.import_module(module), func)
         t0 = time.perf_counter()
-        section = _call(fn, out, quick, timed_say)
+        section = fn(out, quick=quick, progress=timed_say)
         sections.append((name, section, time.perf_counter() - t0))
     total = time.perf_counter() - start
     command = "cko bench" + (" --quick" if quick else "") + f" --out {out}" + \

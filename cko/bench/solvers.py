@@ -29,6 +29,7 @@ import numpy as np
 from ..design import solve
 from ..errors import CkoError
 from .plots import figure, loglog_plot, save
+from .problems import FIG8A, FIG10C, surface_spec
 from .records import Record, median_time
 from .records import Section
 
@@ -65,11 +66,9 @@ ENERGY_ERROR = ("largest of: relative error of barriers and heights (heights / c
 def problem_spec(kind, m, n):
     """The design spec of benchmark problem ``kind`` with ``m`` layers of ``n`` cells."""
     if kind == "non-developable":
-        return {"name": f"f8a-{m}x{n}", "kind": "surface", "n": n, "layers": m,
-                "surface": {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-5, 5]}}
+        return surface_spec("f8a", FIG8A, m, n)
     if kind == "developable":
-        return {"name": f"f10c-{m}x{n}", "kind": "surface", "n": n, "layers": m, "developable": True,
-                "surface": {"radius": "(18 - z)/2", "z": [0, 12]}}
+        return surface_spec("f10c", FIG10C, m, n, developable=True)
     if kind == "energy":
         return {"name": f"energy-{m}x{n}", "kind": "energy", "n": n,
                 "targets": [dict(ENERGY_TARGETS[i % len(ENERGY_TARGETS)]) for i in range(m)]}

@@ -24,13 +24,14 @@ from ..design import solve
 from ..errors import CkoError
 from ..surface import TargetSurface
 from .plots import figure, save
+from .problems import FIG8A, surface_spec
 from .records import Record, Section, median_time
 
 __all__ = ["surfaces_section", "meridian_error", "SURFACES", "TOLERANCES"]
 
 #: (label, developable, surface spec): the paper's figures 8 and 10, as in config/catalogs/paper.yaml.
 SURFACES = [
-    ("fig 8a hyperboloid", False, {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-5, 5]}),
+    ("fig 8a hyperboloid", False, FIG8A),
     ("fig 8b ellipsoid", False, {"implicit": "rho**2/36 + 3*z**2/100 - 1", "rho_range": [0.5, 10], "z": [-5, 5]}),
     ("fig 8c sine", False, {"radius": "2*sin(-0.6*z) + 4", "z": [-5, 5]}),
     ("fig 10a hyperboloid", True, {"implicit": "(z + 6)*rho - 54", "rho_range": [0.1, 50], "z": [0, 12]}),
@@ -85,11 +86,11 @@ def surfaces_section(out_dir, quick=False, progress=None):
     layers, cells = (QUICK_LAYERS, QUICK_CELLS) if quick else (LAYERS, CELLS)
     records = []
     for label, developable, surface in SURFACES:
+        surf = TargetSurface.from_spec(surface)
         for n in cells:
             for m in layers:
                 say(f"surfaces: {label}, m = {m}, n = {n}")
-                spec = {"name": f"{label.split()[1]}-{m}x{n}", "kind": "surface", "n": n, "layers": m,
-                        "developable": developable, "surface": surface}
+                spec = surface_spec(label.split()[1], surface, m, n, developable)
                 sizes = {"m": m, "n": n}
                 try:
                     r, t, runs = median_time(lambda: solve(spec), 1)
@@ -98,7 +99,6 @@ def surfaces_section(out_dir, quick=False, progress=None):
                                           {"status": "refused", "reason": str(exc).splitlines()[0][:300]}))
                     continue
                 scale = float(np.max(r.tessellation.radii))
-                surf = TargetSurface.from_spec(surface)
                 records.append(Record("surfaces", label, "auto", sizes, t, runs,
                                       meridian_error(r.tessellation, surf), MERIDIAN_ERROR,
                                       {"ring_error": r.fit["max_ring_error"] / scale,
@@ -133,9 +133,7 @@ def _headlines(records, cells):
 
 
 def _plot(records, out_dir, cells):
-    fig, _ = figure(11.0, 4.5)
-    fig.clear()
-    axes = fig.subplots(1, 2, sharey=True)
+    fig, axes = figure(11.0, 4.5, ncols=2)
     n_show = 10 if 10 in cells else cells[0]
     for ax, developable in zip(axes, (False, True)):
         for label, dev, _ in SURFACES:
