@@ -143,3 +143,14 @@ SOLID_VOLUME_RTOL = 0.03
 #: 1e-3 of a half thickness (0.6 um for 1.2 mm panels) is far above double
 #: rounding and above the float32 rounding of an STL file (~1e-5 mm at 100 mm).
 SOLID_SKIN_CROSSING_RTOL = 1e-3
+
+#: Relative precision of every manifold3d part of a solid (manifold3d >= 4:
+#: ``Manifold.with_precision``; manifold3d 3 makes its hulls at double
+#: precision already): the finest manifold3d accepts
+#: (``MIN_RELATIVE_PRECISION``).  The default of manifold3d 4, float epsilon
+#: 1.2e-7 of a part's size, is coarser than the distances at which the skins
+#: of neighbouring hinged webs meet along a ring, and the union then leaves
+#: inverted slivers (separate bodies of volume -4e-6 mm^3).  Every part is an
+#: exact polytope computed in double precision, so double precision is right.
+SOLID_RELATIVE_PRECISION = 1e-12
+

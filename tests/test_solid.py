@@ -544,3 +544,22 @@ def test_a_failed_check_is_an_error(monkeypatch):
     monkeypatch.setattr(tol, "SOLID_BBOX_ATOL_MM", -1.0)
     with pytest.raises(VerificationError, match="shell solid failed verification: bounding box"):
         make_solid(mesh_of("energy-bilayer"), scale_mm=30.0)
+
+
+def test_every_part_is_made_at_double_precision():
+    # manifold3d 4 makes hulls and spheres at float precision (1.2e-7 of their size); the union of the hinged
+    # webs of rng 9001 then left 5 inverted slivers (6 bodies).  Every part must carry double precision.
+    rng = np.random.default_rng(9001)
+    n, m = int(rng.integers(4, 9)), int(rng.integers(1, 5))
+    mesh = facet_mesh(random_tessellation(rng, n, m))
+    for mode in ("shell", "hinged", "truss"):
+        parts = solid_parts(mesh, scale_mm=40.0, options=SolidOptions(mode=mode))
+        for kind, group in parts.items():
+            for p in group:
+                if hasattr(p, "get_precision"):                  # manifold3d >= 4: relative precision
+                    assert p.get_precision() <= tol.SOLID_RELATIVE_PRECISION, (mode, kind)
+                else:                        # manifold3d 3: absolute tolerance, mm, ~1e-12 of the coordinates
+                    assert p.get_tolerance() <= 1e-9 * float(np.max(np.abs(p.bounding_box()))), (mode, kind)
+    solid = make_solid(mesh, scale_mm=40.0, options=SolidOptions(mode="hinged"))
+    assert len(solid.manifold.decompose()) == 1 and solid.manifold.genus() == solid.expected_genus
+    assert all(b.volume() > 0 for b in solid.manifold.decompose())

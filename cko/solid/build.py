@@ -13,7 +13,6 @@ import time
 from dataclasses import dataclass
 from numbers import Real
 
-import manifold3d as m3
 import numpy as np
 import trimesh
 
@@ -22,7 +21,7 @@ from ..errors import FabricationError, VerificationError
 from ..mesh import FacetMesh
 from .facets import _corner_cuts, _end_slab, _facets, _vertex_joint_points
 from .hinged import _hinged_parts
-from .manifolds import _hulls, _ok, _trim, _union
+from .manifolds import _hull, _hulls, _sphere, _trim, _union
 from .options import PANEL_OVERHANG, Solid, SolidOptions
 from .truss import _bar, _bar_circles, _bar_frames, _truss_manifold, _truss_radii
 from .verify import _checks
@@ -80,7 +79,7 @@ def _plan(mesh, scale_mm, options):
                        bar_radius_mm=rb, joint_radius_mm=rj, segments=opt.segments)
     L = np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)
     bars = 0.5 * opt.segments * rb ** 2 * math.sin(2 * math.pi / opt.segments) * float(np.sum(L))
-    joints = float(_ok(m3.Manifold.sphere(rj, opt.segments), "joint template").volume()) * len(V)
+    joints = float(_sphere(rj, opt.segments).volume()) * len(V)
     return _Plan(opt, len(E) - len(V) + 1, max(rb, rj), None, None, 0, [], None, bars + joints, {}, [])
 
 
@@ -93,7 +92,7 @@ def _volume_lower_bound(plan, parts):
     """
     opt = plan.options
     if opt.mode == "truss":
-        return float(_ok(m3.Manifold.sphere(opt.joint_radius_mm, opt.segments), "joint template").volume()) \
+        return float(_sphere(opt.joint_radius_mm, opt.segments).volume()) \
             * len(parts["joints"])
     # only the panels reaching past an end plane are cut (a cut copy of any other is the panel itself)
     cut = [_trim(p, plan.slab, "panel").volume() if _crosses(p, plan.slab) else p.volume() for p in parts["panels"]]
@@ -130,8 +129,8 @@ def _parts(plan, mesh, scale_mm):
         what = "panel" if opt.mode == "shell" else "panel or web"
         prisms = _hulls(plan.bottom, plan.top, what)
         for i, pts in plan.cut.items():
-            prisms[i] = _ok(m3.Manifold.hull_points(np.ascontiguousarray(pts)), f"{what} {i} (corners cut)")
-        joints = [_ok(m3.Manifold.hull_points(np.ascontiguousarray(p)), f"joint {i}")
+            prisms[i] = _hull(pts, f"{what} {i} (corners cut)")
+        joints = [_hull(p, f"joint {i}")
                   for i, p in enumerate(plan.joints)]
         out = {"panels": prisms[:plan.n_panels], "joints": joints}
         if opt.mode == "hinged":
@@ -140,7 +139,7 @@ def _parts(plan, mesh, scale_mm):
     V = np.asarray(mesh.vertices, float) * scale_mm
     frames, _ = _bar_frames(V, np.asarray(mesh.edges))
     circle = _bar_circles(frames, opt.bar_radius_mm, opt.segments)
-    sphere = _ok(m3.Manifold.sphere(opt.joint_radius_mm, opt.segments), "joint template")
+    sphere = _sphere(opt.joint_radius_mm, opt.segments)
     return {"bars": [_bar(f[:, 3], f[:, 2], c, 1, "bar") for f, c in zip(frames, circle)],
             "joints": [sphere.translate(tuple(v)) for v in V]}
 

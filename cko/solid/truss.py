@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import FabricationError
-from .manifolds import _ok, _union
+from .manifolds import _ok, _sphere, _union
 from .options import DEFAULT_BAR_RADIUS_MM, TRUSS_CLEARANCE_FRACTION
 
 
@@ -228,7 +228,7 @@ def _truss_stars(V, E, frames, rb, rj, segments):
     circle = _bar_circles(frames, rb, segments)
     ring0, ring_mid, ring1 = p0[:, None] + circle, (p0 + 0.5 * d)[:, None] + circle, (p0 + d)[:, None] + circle
     tri_a, tri_b = _tube_triangles(segments, 2), _tube_triangles(segments, 2, flip=True)
-    sphere = _ok(m3.Manifold.sphere(rj, segments), "joint template")
+    sphere = _sphere(rj, segments)
     by_vertex = [[] for _ in range(len(V))]
     for e in range(len(E)):
         by_vertex[E[e, 0]].append(m3.Manifold(m3.Mesh64(np.ascontiguousarray(np.concatenate([ring0[e], ring_mid[e]])),
@@ -273,7 +273,7 @@ def _truss_flat(V, E, frames, L, rb, rj, segments):
     divisions = np.maximum(1, np.ceil(L / piece).astype(int))
     circle = _bar_circles(frames, rb, segments)
     parts = [_bar(frames[e, :, 3], frames[e, :, 2], circle[e], int(divisions[e]), f"bar {e}") for e in range(len(E))]
-    sphere = _ok(m3.Manifold.sphere(rj, segments), "joint template")
+    sphere = _sphere(rj, segments)
     parts.extend(sphere.translate(tuple(v)) for v in V)
     return _ok(_union(parts, "truss union").simplify(), "simplified truss")
 
