@@ -9,7 +9,7 @@ subclass also inherits the matching builtin, so callers may catch either
 from __future__ import annotations
 
 __all__ = ["CkoError", "InvalidUnitError", "InvalidParameterError", "SpecError", "InfeasibleDesignError",
-           "FabricationError", "VerificationError"]
+           "FabricationError", "VerificationError", "BusyError"]
 
 
 class CkoError(Exception):
@@ -49,3 +49,7 @@ class FabricationError(CkoError, ValueError):
 
 class VerificationError(CkoError, RuntimeError):
     """A written fabrication file failed its verification (it is removed, not left behind)."""
+
+
+class BusyError(CkoError, RuntimeError):
+    """Another ``cko`` process holds the lock of the output directory (nothing was written)."""

@@ -1,0 +1,270 @@
+"""Untrusted input, read within bounds: files, YAML, JSON, echoed values.
+
+Every spec, catalog, profile table and ``design.json`` may come from someone
+else.  What this module reads is bounded before it is parsed:
+
+* only regular files (never a FIFO, a device such as ``/dev/zero``, or a
+  directory), at most a stated size (:data:`LIMITS`), checked on the open
+  file;
+* text must be UTF-8 (a UTF-8 byte-order mark is allowed); Latin-1, UTF-16
+  or broken UTF-8 is refused with the byte offset, never with the content;
+* YAML without aliases (an alias tree of a few hundred bytes expands to
+  gigabytes), without duplicate keys (the last one would win silently),
+  nested at most :data:`MAX_DEPTH` deep, and with ``1e-3`` read as the number
+  a user means (YAML 1.1 wants ``1.0e-3``);
+* JSON without ``NaN``/``Infinity`` and nested at most :data:`MAX_DEPTH` deep;
+* numbers finite (:func:`require_finite`);
+* values echoed in messages cut to :data:`MAX_ECHO` characters
+  (:func:`shorten`).
+
+Each refusal is one exception of the caller's class (a :class:`~cko.errors.CkoError`),
+its message naming what was read and why it was refused.
+
+Examples
+--------
+>>> load_yaml_text("n: 1e-3\\nm: 1.5e3", "spec")
+{'n': 0.001, 'm': 1500.0}
+>>> load_yaml_text("a: &x [1, 2]\\nb: *x", "spec")
+Traceback (most recent call last):
+...
+cko.errors.SpecError: spec: line 2: YAML aliases (*x) are not allowed
+>>> shorten("x" * 1000, 12)
+"'xxxxxxxx..."
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import stat
+
+import yaml
+
+from .errors import SpecError
+
+__all__ = ["LIMITS", "MAX_DEPTH", "MAX_ECHO", "shorten", "read_bytes", "read_text", "load_yaml_text",
+           "load_json_text", "require_finite"]
+
+#: Largest accepted size of each kind of input file, bytes, with the reason.
+#: A spec is a few hundred bytes; the 1000-design catalog of the throughput
+#: benchmark is ~150 kB; a profile table of 10^5 rows is ~3 MB; the
+#: design.json of a 1000-layer design with its checks is ~2 MB.  Each limit
+#: leaves an order of magnitude above those and bounds memory and parse time
+#: (PyYAML parses ~1 MB/s).
+LIMITS = {
+    "spec": 1 << 20,            # 1 MiB
+    "catalog": 8 << 20,         # 8 MiB
+    "profile": 16 << 20,        # 16 MiB
+    "design.json": 64 << 20,    # 64 MiB
+}
+
+#: Deepest nesting of mappings and lists accepted in YAML and JSON input.  A
+#: spec is 4 deep (spec -> targets -> target -> value), a catalog 6, a
+#: design.json 5; 32 leaves room for growth and stops nesting bombs long
+#: before Python's recursion limit.
+MAX_DEPTH = 32
+
+#: Longest echo of an input value in a message, characters.
+MAX_ECHO = 60
+
+
+def shorten(value, limit=MAX_ECHO):
+    """``repr(value)`` cut to ``limit`` characters (``...`` marks the cut); cheap for huge values."""
+    if isinstance(value, str) and len(value) > limit:
+        value = value[:limit]                       # repr of a prefix: never of a 10 MB field
+    elif isinstance(value, (list, tuple, dict)) and len(value) > limit:
+        value = type(value)(list(value)[:limit]) if not isinstance(value, dict) else dict(list(value.items())[:limit])
+    try:
+        text = repr(value)
+    except Exception:                               # pragma: no cover (repr of an exotic object)
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[:max(limit - 3, 1)] + "..."
+
+
+def read_bytes(path, label, *, kind, error=SpecError):
+    """The bytes of a regular file of at most ``LIMITS[kind]`` bytes.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    label : str
+        What the file is, for messages (``"design 'vase': surface.profile"``).
+    kind : str
+        Key of :data:`LIMITS`.
+    error : type
+        Exception class raised on refusal.
+
+    Raises
+    ------
+    error
+        The file is missing, unreadable, not a regular file, or too large.
+    """
+    limit = LIMITS[kind]
+    shown = shorten(os.fspath(path), 200)
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise error(f"{label}: cannot read {shown}: {exc.strerror or exc}") from None
+    except ValueError:                              # e.g. an embedded NUL byte in the path
+        raise error(f"{label}: {shown} is not a valid path") from None
+    if not stat.S_ISREG(st.st_mode):
+        what = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise error(f"{label}: {shown} is {what}")
+    if st.st_size > limit:
+        raise error(f"{label}: {shown} is {st.st_size} bytes, more than the {limit} bytes accepted for a {kind}")
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)     # never blocks on a FIFO swapped in after the stat
+    except OSError as exc:
+        raise error(f"{label}: cannot read {shown}: {exc.strerror or exc}") from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise error(f"{label}: {shown} is not a regular file")
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise error(f"{label}: cannot read {shown}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise error(f"{label}: {shown} is more than the {limit} bytes accepted for a {kind}")
+    return b"".join(chunks)
+
+
+def read_text(path, label, *, kind, error=SpecError):
+    """The UTF-8 text of a regular file (see :func:`read_bytes`); the file's content is never echoed."""
+    data = read_bytes(path, label, kind=kind, error=error)
+    return decode_text(data, f"{label}: {shorten(os.fspath(path), 200)}", error=error)
+
+
+def decode_text(data, label, *, error=SpecError):
+    """``data`` decoded as UTF-8 (optional byte-order mark); :class:`error` naming the first bad byte."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        hint = " (it looks like UTF-16)" if data[:2] in (b"\xff\xfe", b"\xfe\xff") else ""
+        raise error(f"{label} is not UTF-8 text: byte {exc.start} is invalid{hint}; save it as UTF-8") from None
+
+
+class _Refused(yaml.YAMLError):
+    def __init__(self, message, mark):
+        super().__init__(message)
+        self.message, self.mark = message, mark
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader without aliases or duplicate keys, depth-bounded, reading ``1e-3`` as a float."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise _Refused(f"YAML aliases (*{shorten(event.anchor, 40)[1:-1]}) are not allowed", event.start_mark)
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _Refused(f"nested more than {MAX_DEPTH} levels deep", self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if isinstance(key_node, yaml.ScalarNode):
+                    key = self.construct_object(key_node)
+                    try:
+                        duplicate = key in seen
+                        seen.add(key)
+                    except TypeError:                   # an unhashable key: the constructor refuses it
+                        continue
+                    if duplicate:
+                        raise _Refused(f"duplicate key {shorten(key, 40)}", key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.1 reads 1e-3 and 1.5e3 as strings (its floats need a dot and a signed exponent); users mean numbers.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"), list("-+.0123456789"))
+
+
+def load_yaml_text(text, label, *, error=SpecError):
+    """Parse YAML ``text`` with the bounded loader; :class:`error` ``"<label>: line k: <reason>"``."""
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+    except _Refused as exc:
+        raise error(f"{label}: line {exc.mark.line + 1}: {exc.message}" if exc.mark else f"{label}: {exc.message}") \
+            from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        problem = getattr(exc, "problem", None)
+        raise error(f"{label}: not valid YAML" + (f" at line {mark.line + 1}" if mark else "")
+                    + (f" ({shorten(problem, 80)[1:-1]})" if problem else "")) from None
+    except (RecursionError, MemoryError):          # pragma: no cover (the depth bound comes first)
+        raise error(f"{label}: YAML nested too deeply") from None
+
+
+def _reject_constant(name):
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
+def load_json_text(text, label, *, error=SpecError):
+    """Parse JSON ``text``: no ``NaN``/``Infinity``, at most :data:`MAX_DEPTH` deep; :class:`error` on refusal."""
+    if _json_depth(text) > MAX_DEPTH:
+        raise error(f"{label}: JSON nested more than {MAX_DEPTH} levels deep")
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise error(f"{label}: not valid JSON at line {exc.lineno} column {exc.colno} ({exc.msg})") from None
+    except (ValueError, RecursionError) as exc:
+        raise error(f"{label}: not valid JSON ({shorten(str(exc), 80)[1:-1]})") from None
+
+
+_BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
+
+
+def _json_depth(text):
+    """Deepest bracket nesting of JSON text (strings skipped)."""
+    depth = deepest = 0
+    for m in _BRACKETS.finditer(text):
+        tok = m.group()
+        if tok in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+            if deepest > MAX_DEPTH:
+                return deepest
+        elif tok in "]}":
+            depth -= 1
+    return deepest
+
+
+def require_finite(value, label, *, error=SpecError, path=""):
+    """Raise ``error`` naming the field if any number in ``value`` (nested dicts/lists) is NaN or infinite.
+
+    Examples
+    --------
+    >>> require_finite({"targets": [{"h1": float("nan")}]}, "design 'x'")
+    Traceback (most recent call last):
+    ...
+    cko.errors.SpecError: design 'x': field 'targets[0].h1': nan is not a finite number
+    """
+    stack = [(path, value)]
+    while stack:
+        where, v = stack.pop()
+        if isinstance(v, float) and not math.isfinite(v):
+            raise error(f"{label}: field {where or '(top level)'!r}: {v!r} is not a finite number")
+        if isinstance(v, dict):
+            stack.extend(((f"{where}.{k}" if where else str(k)), x) for k, x in v.items())
+        elif isinstance(v, (list, tuple)):
+            stack.extend((f"{where}[{i}]", x) for i, x in enumerate(v))
