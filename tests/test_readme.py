@@ -24,7 +24,8 @@ def test_cli_example_output_is_what_the_readme_shows():
 
 def test_quick_start_commands_are_the_ci_commands():
     commands = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
-    assert commands[:2] == ['pip install -e . && snakemake --cores 2', 'pip install -e ".[test]" && pytest']
+    assert commands[:2] == ['pip install -c constraints.txt -e . && snakemake --cores 2',
+                            'pip install -c constraints.txt -e ".[test]" && pytest']
     ci = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
     assert commands[1] in ci
 
@@ -37,8 +38,8 @@ def test_fabrication_example_runs(tmp_path):
     r = subprocess.run(cmd, shell=True, cwd=root, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     files = sorted(p.name for p in (tmp_path / "fig8a").iterdir())
-    assert files == ["crease_pattern.dxf", "design.json", "model.3mf", "model.png", "model.stl", "pattern.fold",
-                     "pattern.png"]
+    assert files == ["crease_pattern.dxf", "design.json", "fabrication.json", "model.3mf", "model.png", "model.stl",
+                     "pattern.fold", "pattern.png"]
 
 
 def test_every_readme_command_is_run_by_a_test_or_ci():
@@ -48,7 +49,7 @@ def test_every_readme_command_is_run_by_a_test_or_ci():
     commands = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
     ci = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
     fabricate = [c for c in commands if "cko fabricate" in c]          # test_fabrication_example_runs
-    install_main = f"pip install -e . && {MAIN_JOB}"                   # test_main_job_runs_the_paper_catalog
+    install_main = f"pip install -c constraints.txt -e . && {MAIN_JOB}"                   # test_main_job_runs_the_paper_catalog
     known = {install_main, EXAMPLE_RUN, REPORT, SLURM_DRY_RUN, BENCH_QUICK, *fabricate}
     for c in commands:
         assert c in known or c in ci, c
