@@ -107,8 +107,31 @@ def developability(t):
     return Check("developability (max angle-sum defect, rad)", worst <= tol.DESIGN_RTOL, worst, tol.DESIGN_RTOL)
 
 
+#: The fit checks measure distances in the design's natural length unit
+#: (``2**e`` near the largest radius, an exact rescaling) when ``|e|`` exceeds
+#: this: their squared distances (``|AB|^2`` of a generator segment ~1e-9 of
+#: the size squared, a ring's squared distance ~1e-30 of it) would otherwise
+#: underflow or overflow for designs far from size 1.
+FIT_RESCALE_EXPONENT = 64
+
+
+def _natural(t, surface):
+    """``(t, surface, e)`` in the design's natural length unit ``2**e`` (``e = 0``: as given)."""
+    from .design.nondevelopable import scale_tessellation, scaled_surface    # cko.design imports this module
+    from .unit import length_exponent
+
+    e = int(length_exponent(float(np.max(t.radii))))
+    if abs(e) <= FIT_RESCALE_EXPONENT:
+        return t, surface, 0
+    key = ("natural", e)
+    if key not in surface._cache:
+        surface._cache[key] = scaled_surface(surface, e)
+    return scale_tessellation(t, -e), surface._cache[key], e
+
+
 def ring_fit(t, surface):
     """Rings on the target (3.7): largest ring distance to the generator / max radius."""
+    t, surface, _ = _natural(t, surface)
     err = float(np.max(surface.distance(t.radii, t.ring_heights(1), refine=True))) / float(np.max(t.radii))
     return err
 
@@ -123,28 +146,31 @@ def facet_fit(t, surface, samples=6):
     """
     from .mesh import grid_topology
 
+    t, surface, e = _natural(t, surface)
     tris = t.vertices(1).reshape(-1, 3)[grid_topology(t.m, t.n, closed=True).faces]   # (2 m n, 3, 3)
     k = samples - 1
     w = np.array([(i / k, j / k, 1 - (i + j) / k) for i in range(samples) for j in range(samples - i)])
     P = np.einsum("sk,tkx->tsx", w, tris).reshape(-1, 3)
     rho = np.hypot(P[:, 0], P[:, 1])
-    return float(np.max(surface.distance(rho, P[:, 2])))
+    return float(np.ldexp(np.max(surface.distance(rho, P[:, 2])), e))
 
 
 def energy_targets_met(t, targets):
     """Designed heights and barriers equal the targets (4.2): largest relative error.
 
-    Heights are compared through the states the unit model finds (relative to
-    ``c_1``), barriers through ``Ubar(h0, phi0) c_i / c_1``.
+    Heights are compared through the states the unit model finds (targets
+    are in units of ``c_1``, (4.1), so the tessellation may be given in any
+    length unit), barriers through ``Ubar(h0, phi0) c_i / c_1``.
     """
     s = stable_states(t.units)
     worst = 0.0
+    c1 = float(t.c[0])
     for i, tg in enumerate(targets):
         hs = np.sort(s.h[i][s.kind[i] >= 0])[::-1]
         if len(hs) != 2:
             worst = np.inf
             break
-        worst = max(worst, abs(hs[0] - tg["h1"]) / t.c[0], abs(hs[1] - tg.get("h2", 0.0)) / t.c[0],
+        worst = max(worst, abs(hs[0] - tg["h1"] * c1) / c1, abs(hs[1] - tg.get("h2", 0.0) * c1) / c1,
                     abs(t.barrier[i] - tg["barrier"]) / tg["barrier"])
     return Check("energy targets met (max relative error of heights and barriers)", worst <= tol.DESIGN_RTOL,
                  float(worst), tol.DESIGN_RTOL)

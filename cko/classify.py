@@ -64,6 +64,7 @@ def case_code(units: Units):
     3(i) ``phi2 <= phi_f``, 3(ii) ``phi0 < phi_f < phi2``, 3(iii)
     ``phi1 <= phi_f <= phi0``.  ``-1`` where no zero-energy state exists.
     """
+    units = units.normalized             # dimensionless result: compare in the natural length unit
     h, phi = zero_energy_states(units)
     has_zero = ~np.isnan(h[..., 0])
     pf = folded_flat_twist(units, stationary=True)

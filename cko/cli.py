@@ -1,8 +1,12 @@
 """Command-line interface: a thin layer over the Python API.
 
-Exit codes: 0 success; 2 invalid input or an impossible request (one line on
-stderr, no traceback); 3 a check or a file verification failed (``cko
-design``, ``cko fabricate``); 4 infeasible spec (``cko design``).
+Exit codes: 0 success; 1 an unexpected error, a bug in cko (one line on
+stderr; ``CKO_DEBUG=1`` adds the traceback); 2 invalid input or an impossible
+request, including an output directory that cannot be written or is busy
+(one line on stderr, no traceback); 3 a check or a file verification failed
+(``cko design``, ``cko fabricate``: nothing moved into place); 4 infeasible
+spec (``cko design``).  numpy's floating-point warnings are not printed: every
+result is checked, and a message is one line.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ from .errors import CkoError
 __all__ = ["main", "EXIT_OK", "EXIT_INVALID"]
 
 EXIT_OK = 0
+#: An unexpected exception: a bug in cko, reported in one line (``CKO_DEBUG=1``: with the traceback).
+EXIT_BUG = 1
 #: Invalid input: a bad option, a malformed number, an invalid unit or spec.
 EXIT_INVALID = 2
 #: ``cko design``: a design was made, but a check failed (design.json says which).
@@ -28,7 +34,11 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors and exit code :data:`EXIT_INVALID`."""
 
     def error(self, message):
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        import re
+
+        # argparse quotes the offending value whole: cut long values, keep the rest (the choices) readable
+        message = re.sub(r"'([^']{60})[^']+'", lambda m: f"'{m.group(1)}...'", " ".join(message.split()))
+        sys.stderr.write(f"{self.prog}: error: {_one_line(message)}\n")
         raise SystemExit(EXIT_INVALID)
 
 
@@ -37,6 +47,38 @@ def _number(text):
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def _cells(text):
+    """``--n``: an integer ``3 <= n <= n_max()`` (the design schema's maximum); 6.5, 1e15, nan, inf refused."""
+    import math
+
+    from .unit import n_max
+
+    try:
+        value = int(text)
+    except ValueError:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"n = {text!r} is not an integer") from None
+        if not (math.isfinite(x) and x == math.floor(x)):
+            raise argparse.ArgumentTypeError(f"n = {text} is not an integer") from None
+        value = int(x)
+    if not 3 <= value <= n_max():
+        raise argparse.ArgumentTypeError(f"n = {text.strip()} violates the condition 3 <= n <= {n_max()} "
+                                         "(the design schema's range)")
+    return value
+
+
+def _finite_number(name):
+    """A length or angle of ``cko analyze``: a finite number (NaN and inf are invalid input, not a unit)."""
+    def parse(text):
+        x = _number(text)
+        if x != x or x in (float("inf"), float("-inf")):
+            raise argparse.ArgumentTypeError(f"{name} = {text.strip()} is not a finite number")
+        return x
+    return parse
 
 
 def _format_state(i, s):
@@ -85,18 +127,20 @@ def _cmd_design(args, out):
     import os
 
     from .design import solve
-    from .files import atomic_path
     from .errors import InfeasibleDesignError
+    from .files import directory_lock, remove_stale_temporaries, write_json
 
     try:
         result = solve(args.spec, method=args.method)
     except InfeasibleDesignError as exc:
         sys.stderr.write(f"cko design: infeasible: {exc}\n")
         return EXIT_INFEASIBLE
-    os.makedirs(args.out, exist_ok=True)
     target = os.path.join(args.out, "design.json")
-    with atomic_path(target) as tmp, open(tmp, "w") as f:    # no half-written design.json
-        json.dump(result.to_dict(), f, indent=1)
+    # one writer at a time (BusyError), OutputError naming --out if it cannot be written; no half-written file.
+    # fabrication.json (what cko fabricate made) stays: the next cko fabricate removes the outputs it lists.
+    with directory_lock(args.out, create=True):
+        remove_stale_temporaries(args.out)
+        write_json(target, result.to_dict())
     return _report_checks("design", result.checks, f"{target}: {result.tessellation.m} layers x "
                           f"{result.tessellation.n} cells, {{passed}}/{{total}} checks passed", out)
 
@@ -120,8 +164,8 @@ def _cmd_fabricate(args, out):
     try:
         result = fabricate(args.dir, progress=lambda msg: print(f"cko fabricate: {msg}", file=sys.stderr),
                            **overrides)
-    except VerificationError as exc:
-        sys.stderr.write(f"cko fabricate: verification failed: {exc}\n")
+    except VerificationError as exc:                          # nothing moved into place
+        sys.stderr.write("cko fabricate: verification failed: " + " ".join(str(exc).split()) + "\n")
         return EXIT_CHECK_FAILED
     for note in result.notes:
         print(f"note: {note}", file=out)
@@ -155,10 +199,10 @@ def build_parser():
     p = _Parser(prog="cko", description="Conical Kresling origami: analysis and design.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     a = sub.add_parser("analyze", help="stable states, classification and barrier of one unit")
-    for name, help_ in (("n", "cells per layer (integer >= 3)"), ("a", "top edge length"),
+    for name, help_ in (("n", "cells per layer (integer, 3 <= n <= the design schema's maximum)"), ("a", "top edge length"),
                         ("b", "bottom edge length"), ("c", "mountain crease length"),
                         ("beta", "angle between bottom edge and mountain crease, radians")):
-        a.add_argument(f"--{name}", type=_number, required=True, help=help_)
+        a.add_argument(f"--{name}", type=_cells if name == "n" else _finite_number(name), required=True, help=help_)
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.set_defaults(run=_cmd_analyze)
     f = sub.add_parser("figures", help="PNGs in the spirit of figures 4-7 of the paper")
@@ -194,14 +238,35 @@ def build_parser():
 
 def main(argv=None, out=None):
     """Entry point of the ``cko`` console script; returns the exit code."""
+    import os
+    import warnings
+
     out = sys.stdout if out is None else out
     args = build_parser().parse_args(argv)
     try:
-        code = args.run(args, out)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            code = args.run(args, out)
     except CkoError as exc:
-        sys.stderr.write(f"cko {args.command}: error: {exc}\n")
+        sys.stderr.write(f"cko {args.command}: error: {_one_line(exc)}\n")
         return EXIT_INVALID
+    except OSError as exc:                  # the environment: an unwritable or full output directory
+        where = f": {exc.filename}" if exc.filename else ""
+        sys.stderr.write(f"cko {args.command}: error: {exc.strerror or exc}{where}\n")
+        return EXIT_INVALID
+    except Exception as exc:                # a bug: one line, never a traceback for a user
+        if os.environ.get("CKO_DEBUG") == "1":
+            raise
+        sys.stderr.write(f"cko {args.command}: internal error (a bug in cko; CKO_DEBUG=1 shows the traceback): "
+                         f"{type(exc).__name__}: {_one_line(exc)}\n")
+        return EXIT_BUG
     return EXIT_OK if code is None else code
+
+
+def _one_line(exc, limit=1000):
+    """An exception's message on one line, at most ``limit`` characters."""
+    text = " ".join(str(exc).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 if __name__ == "__main__":  # pragma: no cover

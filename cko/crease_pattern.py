@@ -19,7 +19,9 @@ shared :class:`~cko.mesh.LazyGeometry` when the caller has one).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from numbers import Integral, Real
 
 import numpy as np
 import shapely
@@ -27,13 +29,140 @@ import shapely
 from . import tolerances as tol
 from .checks import Check
 from .errors import FabricationError
+from .inputs import shorten
 from .mesh import EDGE_KINDS, LazyGeometry, assignment_from_fold_angle, grid_topology
 from .unit import flat_cell
 
-__all__ = ["Tab", "Label", "Piece", "CreasePattern", "crease_pattern", "is_one_sheet", "A3_MM"]
+__all__ = ["Tab", "Label", "Piece", "CreasePattern", "crease_pattern", "is_one_sheet", "A3_MM", "positive_number",
+           "MAX_LENGTH_MM", "MIN_FEATURE_MM", "smallest_feature", "scale_range"]
 
 #: Default sheet, landscape A3 (mm).
 A3_MM = (420.0, 297.0)
+
+#: Largest length (mm) of any fabrication option (sheet sides, tab, kerf,
+#: perforation, solid thickness, ...) and of any crease at the chosen scale:
+#: 100 m.  No sheet, laser bed or printer comes near it, so a larger value is
+#: a typo (or an attack: a crease of 1e300 mm overflows the layout); and up
+#: to it double precision keeps the layout's rounding (~1e5 mm x 1e-16 per
+#: operation) five orders below :data:`cko.tolerances.DXF_LENGTH_ATOL_MM`.
+MAX_LENGTH_MM = 1e5
+
+#: Smallest feature (mm) a pattern may have: every crease and every facet's
+#: narrowest width (its smallest altitude) at the chosen scale, and the glue
+#: tab width, the perforation cut and bridge.  0.1 mm is about the thickness
+#: of paper and the width of a laser's cut: a shorter crease or a narrower
+#: facet can be neither cut nor folded.  It is five orders above the DXF
+#: verification's tolerance (:data:`cko.tolerances.DXF_LENGTH_ATOL_MM`), so
+#: every pattern at an accepted scale is told apart from its neighbours by
+#: the re-read check, and it bounds a perforation to 5 segments per mm.
+MIN_FEATURE_MM = 0.1
+
+
+def positive_number(value, name, *, allow_zero=False, at_least=None, at_most=MAX_LENGTH_MM, unit="mm",
+                    prefix="fabrication option"):
+    """``value`` as a float if it is a number the user may give for option ``name``; else FabricationError.
+
+    The one validator of every numeric fabrication option (crease pattern,
+    DXF, solids, :class:`cko.fabricate.FabricationOptions`).  A number is an
+    ``int`` or ``float`` (or another real: numpy's, Fraction), never a
+    ``bool`` and never a string: the CLI converts its flags to floats, and a
+    spec's YAML gives numbers, so ``"10"`` is a mistake to report, not to
+    guess at.  It must be finite and positive (``allow_zero``: non-negative),
+    at least ``at_least`` when given, and at most ``at_most`` (default
+    :data:`MAX_LENGTH_MM`, 100 m: a longer length is absurd for paper, laser
+    or printer; ``None`` for no bound, e.g. the scale, whose bound depends on
+    the design: :func:`scale_range`).
+
+    Raises
+    ------
+    FabricationError
+        One line naming ``prefix`` ``name``, the range that works and the value given.
+    """
+    shown = shorten(value)
+    adjective = "a non-negative number" if allow_zero else "positive"
+    hint = f"a number of {unit}" + (f" up to {at_most:.10g}" if at_most is not None else "")
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise FabricationError(f"{prefix} {name!r} must be {adjective}, got {shown} "
+                               f"(a {type(value).__name__}: give {hint})")
+    try:
+        v = float(value)
+    except (OverflowError, ValueError, TypeError):      # an int beyond 1e308
+        v = math.inf if value > 0 else -math.inf
+    if v == math.inf and isinstance(value, Integral):  # a huge int: too large, not "not positive"
+        if at_most is None:
+            raise FabricationError(f"{prefix} {name!r} must be a finite number of {unit}, got {shown}")
+        v = at_most * 2.0
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise FabricationError(f"{prefix} {name!r} must be {adjective}, got {shown} (give {hint})")
+    if at_least is not None and v < at_least:
+        why = " (the smallest feature that can be cut)" if at_least == MIN_FEATURE_MM else ""
+        raise FabricationError(f"{prefix} {name!r} must be at least {at_least:.10g} {unit}{why}, got {shown}")
+    if at_most is not None and v > at_most:
+        why = " (100 m: no sheet, laser or printer is larger)" if at_most == MAX_LENGTH_MM else ""
+        raise FabricationError(f"{prefix} {name!r} must be at most {at_most:.10g} {unit}{why}, got {shown}")
+    return v
+
+
+def _floor(x, digits=4):
+    """``x > 0`` rounded down to ``digits`` significant digits (advice that stays on the safe side)."""
+    e = math.floor(math.log10(x)) - digits + 1
+    return math.floor(x / 10.0 ** e) * 10.0 ** e if e < 0 else float(math.floor(x / 10 ** e) * 10 ** e)
+
+
+def _ceil(x, digits=4):
+    """``x > 0`` rounded up to ``digits`` significant digits."""
+    e = math.floor(math.log10(x)) - digits + 1
+    return math.ceil(x / 10.0 ** e) * 10.0 ** e if e < 0 else float(math.ceil(x / 10 ** e) * 10 ** e)
+
+
+def smallest_feature(t):
+    """The design's smallest feature and longest edge, design units: ``(feature, longest)``.
+
+    ``feature`` is the shortest edge (``b_i``, ``c_i``, ``d_i``) or the
+    smallest altitude of a facet (its narrowest width: the triangles of layer
+    ``i`` are ``(b_i, c_i, d_i)`` and ``(b_{i+1}, c_i, d_i)``, flat as in 3D).
+    Both scale exactly with the scale, unlike the tabs and labels.
+    """
+    b, c, d = (np.asarray(x, float) for x in (t.b, t.c, t.d))
+    longest = float(max(b.max(), c.max(), d.max()))
+    feature = float(min(b.min(), c.min(), d.min()))
+    for ring in (b[:-1], b[1:]):
+        sides = np.sort(np.stack([ring, c, d]) / longest, axis=0)[::-1]       # a >= b >= c, relative: no underflow
+        x, y, z = sides
+        area = 0.25 * np.sqrt(np.maximum((x + (y + z)) * (z - (x - y)) * (z + (x - y)) * (x + (y - z)), 0.0))
+        feature = min(feature, float(np.min(2.0 * area / x)) * longest)             # Kahan's Heron, altitude onto a
+    return feature, longest
+
+
+def scale_range(t):
+    """``(smallest, largest)`` scale (mm per unit) at which ``t`` can be cut.
+
+    At the smallest, the design's smallest feature (:func:`smallest_feature`)
+    is :data:`MIN_FEATURE_MM`; at the largest, its longest edge is
+    :data:`MAX_LENGTH_MM`.
+    """
+    feature, longest = smallest_feature(t)
+    return MIN_FEATURE_MM / feature, MAX_LENGTH_MM / longest
+
+
+def _check_scale(t, scale):
+    """Refuse a scale at which the pattern cannot be cut; returns the smallest scale that can."""
+    feature, longest = smallest_feature(t)
+    lo, hi = scale_range(t)
+    if lo > hi:
+        raise FabricationError(f"this design cannot be cut at any scale: its smallest feature (shortest crease or "
+                               f"narrowest facet) is {feature / longest:.3g} of its longest crease, and creases must "
+                               f"be at least {MIN_FEATURE_MM:g} mm and at most {MAX_LENGTH_MM:g} mm long")
+    if scale < lo * (1 - 1e-12):
+        raise FabricationError(f"fabrication option 'scale_mm' = {scale:g} is too small: the pattern's smallest "
+                               f"feature (shortest crease or narrowest facet) would be {scale * feature:.4g} mm, "
+                               f"less than the {MIN_FEATURE_MM:g} mm a laser can cut and paper can fold; use a scale "
+                               f"of at least {_ceil(lo):g} mm per unit")
+    if scale > hi * (1 + 1e-12):
+        raise FabricationError(f"fabrication option 'scale_mm' = {scale:g} is too large: the longest crease would be "
+                               f"{scale * longest:.3g} mm, more than {MAX_LENGTH_MM / 1e3:g} m; use a scale of at "
+                               f"most {_floor(hi):g} mm per unit")
+    return lo
 
 RING, MOUNTAIN, VALLEY = range(3)
 
@@ -286,13 +415,31 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
     Raises
     ------
     FabricationError
-        A bad option, or a piece that cannot fit the sheet in any orientation
-        (the message gives the largest scale that fits).
+        A bad option (the message says which values work: a scale in
+        :func:`scale_range`), or a piece that cannot fit the sheet in any
+        orientation (the message gives the largest scale that fits, found on
+        the real layout, or the smallest sheet that fits at any scale).
     """
     scale, tab, (W, H), margin, spacing = _options(scale_mm, tab_mm, sheet_mm, margin_mm, spacing_mm)
+    smallest = _check_scale(t, scale)
     one = is_one_sheet(t)
-    blocks = [(0, t.m)] if one else [(i, i + 1) for i in range(t.m)]
     angles = (LazyGeometry(t) if geometry is None else geometry).fold_angles(states)
+    if W <= 2 * margin or H <= 2 * margin:
+        raise _sheet_too_small(t, angles, one, smallest, tab, W, H, margin)
+    pieces, turns, notes, closure = _pieces(t, scale, tab, angles, one)
+    _add_labels(t, pieces, tab)
+    placed = [_orient(p, W - 2 * margin, H - 2 * margin) for p in pieces]
+    unfit = [(p, w, h) for p, (fits, _, _, w, h) in zip(pieces, placed) if not fits]
+    if unfit:
+        raise _too_big(t, angles, one, scale, smallest, tab, W, H, margin, *unfit[0])
+    sheets = _nest(pieces, placed, W, H, margin, spacing)
+    checks = _pattern_checks(t, pieces, closure, one)
+    return CreasePattern(pieces, (W, H), sheets, scale, one, np.array(turns), notes, checks)
+
+
+def _pieces(t, scale, tab, angles, one):
+    """The pieces at ``scale`` with their seam and join tabs (no labels, not nested)."""
+    blocks = [(0, t.m)] if one else [(i, i + 1) for i in range(t.m)]
     lengths = {RING: np.asarray(t.b, float) * scale, MOUNTAIN: np.asarray(t.c, float) * scale,
                VALLEY: np.asarray(t.d, float) * scale}
     pieces, turns, notes, closure = [], [], [], 0.0
@@ -307,30 +454,85 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
                          f"it would overlap itself flat: split into {len(block_pieces)} pieces joined by glue tabs")
         pieces.extend(block_pieces)
     _add_join_tabs(t, pieces, tab, one)
-    _add_labels(t, pieces, tab)
-    sheets = _nest(pieces, scale, W, H, margin, spacing, tab)
-    checks = _pattern_checks(t, pieces, closure, one)
-    return CreasePattern(pieces, (W, H), sheets, scale, one, np.array(turns), notes, checks)
+    return pieces, turns, notes, closure
+
+
+def _fits(t, angles, one, scale, tab, free_w, free_h):
+    """Whether every piece at ``scale`` fits a sheet's free area (the layout's own test, :func:`_orient`)."""
+    try:
+        pieces = _pieces(t, scale, tab, angles, one)[0]
+    except FabricationError:             # no split lays flat at this scale
+        return False
+    return all(_orient(p, free_w, free_h)[0] for p in pieces)
+
+
+def _too_big(t, angles, one, scale, smallest, tab, W, H, margin, piece, w, h):
+    """The refusal of a piece too big for the sheet, with the largest scale that fits.
+
+    Tabs and margins do not scale and the split of a fan may change, so the
+    scale is found on the real layout: halving from a linear estimate until
+    every piece fits, then bisecting (to 1e-4 relative, ~15 layouts) between
+    a scale that fits and one that does not.  The advice is the largest scale
+    of 4 significant digits that fits (each candidate laid out and checked),
+    so it is the same whatever scale was asked for.
+    """
+    free_w, free_h = W - 2 * margin, H - 2 * margin
+
+    def fits(s):
+        return _fits(t, angles, one, s, tab, free_w, free_h)
+
+    fw, fh = max(free_w - 2 * tab, 0.0), max(free_h - 2 * tab, 0.0)   # a tab each side: a first guess
+    guess = scale * max(min(fw / w, fh / h), min(fh / w, fw / h))
+    hi, s = scale, min(max(guess, smallest), scale)
+    while not fits(s):
+        hi = s
+        if s <= smallest:
+            raise _sheet_too_small(t, angles, one, smallest, tab, W, H, margin)
+        s = max(0.5 * s, smallest)
+    lo = s
+    while hi - lo > 1e-4 * lo:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    advice = _floor(lo)                  # the largest 4-digit scale that fits: the same from any start
+    while True:
+        step = 10.0 ** (math.floor(math.log10(advice)) - 3)
+        up = float(f"{advice + step:.4g}")
+        if up >= hi or not fits(up):
+            break
+        advice = up
+    if advice < smallest or not fits(advice):
+        advice = lo
+    return FabricationError(
+        f"piece {piece.name!r} is {math.ceil(w * 10) / 10:.1f} x {math.ceil(h * 10) / 10:.1f} mm and does not fit "
+        f"a {W:g} x {H:g} mm sheet "
+        f"(margin {margin:g} mm); use a scale of at most {advice:.10g} mm per unit or a larger sheet")
+
+
+def _sheet_too_small(t, angles, one, smallest, tab, W, H, margin):
+    """The refusal of a sheet too small for a piece at every scale that can be cut, with the sheet that fits."""
+    smallest = _ceil(smallest)                        # the scale the message gives
+    pieces = _pieces(t, smallest, tab, angles, one)[0]
+    dims = [sorted(_orient(p, np.inf, np.inf)[3:], reverse=True) for p in pieces]
+    need_w = max(d[0] for d in dims) + 2 * margin
+    need_h = max(d[1] for d in dims) + 2 * margin
+    return FabricationError(
+        f"fabrication option 'sheet_mm': a {W:g} x {H:g} mm sheet is too small for this design at any scale "
+        f"that can be cut (at the smallest, {smallest:g} mm per unit, the pieces with the {margin:g} mm "
+        f"margins each side need {_ceil(need_w, 3):g} x {_ceil(need_h, 3):g} mm): use a sheet of at least "
+        f"{_ceil(need_w, 3):g} x {_ceil(need_h, 3):g} mm")
 
 
 def _options(scale_mm, tab_mm, sheet_mm, margin_mm, spacing_mm):
-    def positive(name, v, allow_zero=False):
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise FabricationError(f"fabrication option {name!r} must be a number, got {v!r}") from None
-        if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-            raise FabricationError(f"fabrication option {name!r} must be {'non-negative' if allow_zero else 'positive'}"
-                                   f" and finite, got {v!r}")
-        return v
-
     try:
         W, H = sheet_mm
     except (TypeError, ValueError):
-        raise FabricationError(f"fabrication option 'sheet_mm' must be (width, height), got {sheet_mm!r}") from None
-    return (positive("scale_mm", scale_mm), positive("tab_mm", tab_mm),
-            (positive("sheet width", W), positive("sheet height", H)),
-            positive("margin_mm", margin_mm, True), positive("spacing_mm", spacing_mm, True))
+        raise FabricationError(f"fabrication option 'sheet_mm' must be (width, height), got "
+                               f"{shorten(sheet_mm)}") from None
+    return (positive_number(scale_mm, "scale_mm", at_most=None, unit="mm per unit"),
+            positive_number(tab_mm, "tab_mm", at_least=MIN_FEATURE_MM),
+            (positive_number(W, "sheet width"), positive_number(H, "sheet height")),
+            positive_number(margin_mm, "margin_mm", allow_zero=True),
+            positive_number(spacing_mm, "spacing_mm", allow_zero=True))
 
 
 # ---------------------------------------------------------------------- pieces
@@ -487,41 +689,38 @@ def _inward(p, e, dist):
 
 
 # --------------------------------------------------------------------- nesting
-def _nest(pieces, scale, W, H, margin, spacing, tab):
-    """Shelf packing on ``W x H`` sheets; each piece turned to its smallest bounding box.
+def _orient(p, free_w, free_h):
+    """A piece turned to its smallest bounding box: ``(fits, angle, lo, w, h)`` in a ``free_w x free_h`` area."""
+    outline = p.outline()
+    rect = shapely.minimum_rotated_rectangle(outline)
+    xy = np.asarray(rect.exterior.coords)[:4]
+    edge = xy[1] - xy[0]
+    base = -np.arctan2(edge[1], edge[0])
+    best = None
+    for ang in (base, base + np.pi / 2):
+        R = _rot(ang)
+        pts = np.asarray(outline.exterior.coords) @ R.T
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        w, h = hi - lo
+        fits = w <= free_w + 1e-9 and h <= free_h + 1e-9
+        cand = (not fits, h, ang, lo, w, h)
+        if best is None or cand[:2] < best[:2]:
+            best = cand
+    unfit, _, ang, lo, w, h = best
+    return not unfit, ang, lo, float(w), float(h)
+
+
+def _nest(pieces, placed, W, H, margin, spacing):
+    """Shelf packing on ``W x H`` sheets; each piece turned as :func:`_orient` found it (every one fits).
 
     Sets every piece's position and ``sheet``; returns the number of sheets.
     """
     free_w, free_h = W - 2 * margin, H - 2 * margin
-    placed = []
-    for p in pieces:
-        outline = p.outline()
-        rect = shapely.minimum_rotated_rectangle(outline)
-        xy = np.asarray(rect.exterior.coords)[:4]
-        edge = xy[1] - xy[0]
-        base = -np.arctan2(edge[1], edge[0])
-        best = None
-        for ang in (base, base + np.pi / 2):
-            R = _rot(ang)
-            pts = np.asarray(outline.exterior.coords) @ R.T
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            w, h = hi - lo
-            fits = w <= free_w + 1e-9 and h <= free_h + 1e-9
-            cand = (not fits, h, ang, lo, w, h)
-            if best is None or cand[:2] < best[:2]:
-                best = cand
-        unfit, _, ang, lo, w, h = best
-        if unfit:
-            # tabs keep their width when the design is scaled: allow for one on each side
-            fw, fh = free_w - 2 * tab, free_h - 2 * tab
-            fit = max(min(fw / w, fh / h), min(fh / w, fw / h))
-            raise FabricationError(
-                f"piece {p.name!r} is {w:.1f} x {h:.1f} mm and does not fit a {W:g} x {H:g} mm sheet "
-                f"(margin {margin:g} mm); use a scale of at most {np.floor(scale * fit * 1e3) / 1e3:g} mm per unit "
-                "or a larger sheet")
-        R = _rot(ang)
-        p.transform(R, -lo)
-        placed.append((p, w, h))
+    boxes = []
+    for p, (_, ang, lo, w, h) in zip(pieces, placed):
+        p.transform(_rot(ang), -lo)
+        boxes.append((p, w, h))
+    placed = boxes
     # shelves, tallest first
     order = sorted(range(len(placed)), key=lambda k: -placed[k][2])
     sheet, x, y, shelf_h = 0, 0.0, 0.0, 0.0

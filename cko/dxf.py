@@ -18,6 +18,7 @@ raised.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import ezdxf
@@ -26,10 +27,13 @@ import shapely
 
 from . import tolerances as tol
 from .checks import Check
+from .crease_pattern import MIN_FEATURE_MM, _ceil, _floor, positive_number
 from .errors import FabricationError, VerificationError
 from .files import atomic_path
+from .inputs import shorten
 
-__all__ = ["COLOUR_PROFILES", "DxfOptions", "write_dxf", "verify_dxf", "perforation"]
+__all__ = ["COLOUR_PROFILES", "DxfOptions", "write_dxf", "verify_dxf", "perforation", "check_cuttable",
+           "kerf_problem"]
 
 #: ACI colours per layer.  ``standard``: red mountain, blue valley (ORIPA,
 #: Origami Simulator), white/black cut.  ``red-cut``: for shops whose laser
@@ -51,13 +55,20 @@ class DxfOptions:
         ``line``: each crease one LINE (for scoring); ``perforated``: cut/bridge segments.
     cut_mm, bridge_mm : float
         Perforation cut and bridge lengths (defaults 1.0 / 1.0 mm: a starting
-        point, calibrate on the stock).
+        point, calibrate on the stock); at least
+        :data:`cko.crease_pattern.MIN_FEATURE_MM`, and with a kerf the bridge
+        must be wider than it (the beam burns ``kerf / 2`` off each end).
     vertex_margin_mm : float
         Perforation cuts stay this far from the crease's vertices.
     kerf_mm : float
-        Laser kerf; closed outlines are offset outward by ``kerf / 2`` (0 for paper).
+        Laser kerf; closed outlines are offset outward by ``kerf / 2`` (0 for
+        paper).  :func:`write_dxf` refuses a kerf the pattern cannot take
+        (:func:`kerf_problem`) and says the largest that it can.
     colours : str or dict
         A name in :data:`COLOUR_PROFILES` or a mapping layer -> ACI colour.
+
+    Every length is a number of mm checked by
+    :func:`cko.crease_pattern.positive_number` (at most 100 m).
     """
 
     crease: str = "line"
@@ -68,16 +79,18 @@ class DxfOptions:
     colours: object = "standard"
 
     def __post_init__(self):
-        if self.crease not in ("line", "perforated"):
-            raise FabricationError(f"DXF option 'crease' must be 'line' or 'perforated', got {self.crease!r}")
+        if not isinstance(self.crease, str) or self.crease not in ("line", "perforated"):
+            raise FabricationError(f"DXF option 'crease' must be 'line' or 'perforated', got {shorten(self.crease)}")
         for name in ("cut_mm", "bridge_mm"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise FabricationError(f"DXF option {name!r} must be a positive number of mm, got {v!r}")
+            object.__setattr__(self, name, positive_number(getattr(self, name), name, at_least=MIN_FEATURE_MM,
+                                                           prefix="DXF option"))
         for name in ("vertex_margin_mm", "kerf_mm"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
-                raise FabricationError(f"DXF option {name!r} must be a non-negative number of mm, got {v!r}")
+            object.__setattr__(self, name, positive_number(getattr(self, name), name, allow_zero=True,
+                                                           prefix="DXF option"))
+        if self.crease == "perforated" and self.kerf_mm >= self.bridge_mm:
+            raise FabricationError(f"DXF option 'bridge_mm' = {self.bridge_mm:g} is not wider than the kerf "
+                                   f"(kerf_mm = {self.kerf_mm:g}): the beam would burn the bridges away and cut the "
+                                   f"creases through; use bridges wider than {self.kerf_mm:g} mm or a smaller kerf")
         self.colour_map()
 
     def colour_map(self):
@@ -86,12 +99,15 @@ class DxfOptions:
         if isinstance(c, str):
             if c not in COLOUR_PROFILES:
                 raise FabricationError(f"DXF option 'colours' must be one of {sorted(COLOUR_PROFILES)} or a "
-                                       f"mapping of layers to ACI colours, got {c!r}")
+                                       f"mapping of layers to ACI colours, got {shorten(c)}")
             return dict(COLOUR_PROFILES[c])
         out = dict(COLOUR_PROFILES["standard"])
-        for layer, aci in dict(c).items():
-            if layer not in out or not isinstance(aci, int) or not 1 <= aci <= 255:
-                raise FabricationError(f"DXF option 'colours': {layer!r}: {aci!r} is not a layer "
+        if not isinstance(c, Mapping):
+            raise FabricationError(f"DXF option 'colours' must be one of {sorted(COLOUR_PROFILES)} or a mapping of "
+                                   f"layers to ACI colours, got {shorten(c)}")
+        for layer, aci in c.items():
+            if layer not in out or isinstance(aci, bool) or not isinstance(aci, int) or not 1 <= aci <= 255:
+                raise FabricationError(f"DXF option 'colours': {shorten(layer)}: {shorten(aci)} is not a layer "
                                        f"({', '.join(out)}) with an ACI colour 1..255")
             out[layer] = aci
         return out
@@ -124,13 +140,97 @@ def perforation(p, q, *, cut_mm, bridge_mm, margin_mm):
     return np.stack([p + start[:, None] * u, p + (start + cut)[:, None] * u], axis=1)
 
 
+def _offset(outline, kerf_mm):
+    """The laser's path of a cut outline: offset outward by ``kerf / 2`` (mitred corners)."""
+    return outline.buffer(kerf_mm / 2.0, join_style="mitre", mitre_limit=10.0)
+
+
+def kerf_problem(pattern, kerf_mm):
+    """Why ``pattern`` cannot be cut with kerf ``kerf_mm`` (a phrase), or None.
+
+    The offset outlines (:func:`_offset`) must be what the DXF verification
+    accepts and what a laser can cut: the kerf no wider than the shortest cut
+    edge of any outline (the beam cannot follow a shorter one; edges under
+    the DXF tolerance are rounding, not features), each offset outline one
+    simple polygon without holes (a notch or gap narrower than the kerf
+    closing would lose its hole in the DXF), on the sheet, and clear of the
+    offset outlines of the other pieces on its sheet.
+    """
+    atol = tol.DXF_LENGTH_ATOL_MM
+    W, H = pattern.sheet_mm
+    by_sheet = {}
+    for p in pattern.pieces:
+        outline = p.outline()
+        xy = np.asarray(outline.exterior.coords)
+        edges = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        shortest = float(np.min(edges[edges > atol], initial=np.inf))
+        if kerf_mm > shortest:
+            return f"it is wider than the shortest cut edge of piece {p.name!r} ({shortest:.4g} mm)"
+        off = _offset(outline, kerf_mm)
+        if off.geom_type != "Polygon" or not off.is_valid or off.interiors:
+            return f"the offset outline of piece {p.name!r} would close on itself"
+        x0, y0, x1, y1 = off.bounds
+        if min(x0, y0) < -atol or x1 > W + atol or y1 > H + atol:
+            return f"the offset outline of piece {p.name!r} would leave the {W:g} x {H:g} mm sheet"
+        by_sheet.setdefault(p.sheet, []).append((p, off))
+    for items in by_sheet.values():
+        for i, (a, oa) in enumerate(items):
+            for b, ob in items[i + 1:]:
+                if oa.intersects(ob):
+                    return f"the offset outlines of pieces {a.name!r} and {b.name!r} would meet"
+    return None
+
+
+def _largest_kerf(pattern, kerf_mm):
+    """The largest kerf below ``kerf_mm`` that :func:`kerf_problem` accepts (bisection, 3 digits, rounded down)."""
+    lo, hi = 0.0, kerf_mm
+    for _ in range(60):
+        if hi - lo <= 1e-4 * hi:
+            break
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if kerf_problem(pattern, mid) is None else (lo, mid)
+    if lo > 0 and kerf_problem(pattern, _floor(lo, 3)) is None:
+        return _floor(lo, 3)
+    return lo
+
+
+def check_cuttable(pattern, options):
+    """Refuse DXF options ``pattern`` cannot be cut with (FabricationError saying which value would work).
+
+    * perforated creases: the shortest crease must hold ``vertex_margin_mm``
+      at each end and a cut of at least :data:`cko.crease_pattern.MIN_FEATURE_MM`;
+    * the kerf: :func:`kerf_problem` (the largest kerf that works is found by
+      bisection on the same test).
+    """
+    scale = pattern.scale_mm
+    if options.crease == "perforated":
+        shortest = min(float(np.min(p.design_length[p.crease])) for p in pattern.pieces)
+        m = options.vertex_margin_mm
+        need = 2.0 * m + MIN_FEATURE_MM
+        if shortest < need:
+            room = 0.5 * (shortest - MIN_FEATURE_MM)
+            margin = f"a vertex margin of at most {_floor(room, 3):g} mm, " if room > 0 else ""
+            raise FabricationError(
+                f"DXF option 'vertex_margin_mm' = {m:g}: the shortest crease, {shortest:.4g} mm at {scale:g} mm "
+                f"per unit, is too short to perforate with {m:g} mm clear of each vertex and a cut of at least "
+                f"{MIN_FEATURE_MM:g} mm; use {margin}a scale of at least {_ceil(scale * need / shortest):g} mm per "
+                "unit or crease style 'line'")
+    if options.kerf_mm > 0:
+        problem = kerf_problem(pattern, options.kerf_mm)
+        if problem is not None:
+            best = _largest_kerf(pattern, options.kerf_mm)
+            advice = f"use a kerf of at most {best:.4g} mm" if best > 0 else "no kerf fits: use kerf_mm = 0"
+            raise FabricationError(f"DXF option 'kerf_mm' = {options.kerf_mm:g} is too wide for this pattern at "
+                                   f"{scale:g} mm per unit: {problem}; {advice}")
+
+
 def _sheet_content(pattern, sheet, opts):
     """What a sheet holds: outlines, creases (with expected layer and length) and labels."""
     outlines, creases, layers, lengths, labels = [], [], [], [], []
     for piece in (p for p in pattern.pieces if p.sheet == sheet):
         outline = piece.outline()
         if opts.kerf_mm > 0:
-            outline = outline.buffer(opts.kerf_mm / 2.0, join_style="mitre", mitre_limit=10.0)
+            outline = _offset(outline, opts.kerf_mm)
         outlines.append(outline)
         sel = piece.crease
         creases.append(piece.vertices[piece.edges[sel]])
@@ -154,9 +254,12 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
 
     Raises
     ------
+    FabricationError
+        Options the pattern cannot be cut with (:func:`check_cuttable`); nothing is written.
     VerificationError
         The re-read file does not match the pattern (the file is removed).
     """
+    check_cuttable(pattern, options)
     colours = options.colour_map()
     outlines, creases, layers, lengths, labels = _sheet_content(pattern, sheet, options)
     doc = ezdxf.new("R2010", setup=True, units=ezdxf.units.MM)

@@ -15,6 +15,13 @@ contributes ``f(s)`` with ``f' = (1/L0 - 1/L) / c`` and
 gradient and Hessian.
 
 All functions broadcast ``h`` and ``phi`` against the shape of ``units``.
+
+Scale: every function evaluates in each unit's natural length unit
+(:attr:`cko.unit.Units.normalized`, an exact power-of-two rescaling) and
+returns its result in the caller's unit, so ``(r R)^2`` or ``1/c~^3`` never
+overflow or underflow (lengths of 1e150 or 1e-150 give the same ``Ubar`` as
+lengths of 1); only a result that itself lies beyond the double range (e.g.
+``c~^2`` for lengths beyond 1e154) is inf.
 """
 
 from __future__ import annotations
@@ -32,6 +39,15 @@ __all__ = [
     "energy_hessian",
     "bar_balance",
 ]
+
+
+def _natural(units: Units, h):
+    """``(u, h_u, e)``: the units and ``h`` in the natural length unit ``2**e``; ``e`` None if that is the caller's."""
+    u = units.normalized
+    if u is units:
+        return u, h, None
+    e = units.length_exponent
+    return u, np.ldexp(np.asarray(h, float), -e), e
 
 
 def _angles(units: Units, phi):
@@ -57,6 +73,10 @@ def crease_lengths_sq(units: Units, h, phi):
         ``c~^2 = h^2 + r^2 + R^2 - 2 r R cos(phi)`` and
         ``d~^2 = h^2 + r^2 + R^2 - 2 r R cos(phi + 2 pi/n)``.
     """
+    u, h, e = _natural(units, h)
+    if e is not None:
+        cs, ds = crease_lengths_sq(u, h, phi)
+        return np.ldexp(cs, 2 * e), np.ldexp(ds, 2 * e)
     h = np.asarray(h, float)
     psi_c, psi_d = _angles(units, phi)
     base = h * h + units.ring_offset_sq
@@ -66,7 +86,10 @@ def crease_lengths_sq(units: Units, h, phi):
 
 def crease_lengths(units: Units, h, phi):
     """Crease lengths ``(c~, d~)`` of the folded state ``(h, phi)``, (2.4) and (2.5)."""
-    cs, ds = crease_lengths_sq(units, h, phi)
+    u, h, e = _natural(units, h)
+    cs, ds = crease_lengths_sq(u, h, phi)
+    if e is not None:
+        return np.ldexp(np.sqrt(cs), e), np.ldexp(np.sqrt(ds), e)
     return np.sqrt(cs), np.sqrt(ds)
 
 
@@ -100,6 +123,7 @@ def energy_bar(units: Units, h, phi):
     >>> float(energy_bar(u, 4.8924, 0.1791)) < 1e-7
     True
     """
+    units, h, _ = _natural(units, h)              # dimensionless: no rescaling back
     _, _, ec, ed = _strains(units, h, phi)
     c, d = units.c, units.d
     return 0.5 * units.n * (ec * ec / (c * c) + ed * ed / (c * d))
@@ -127,6 +151,9 @@ def bar_balance(units: Units, h, phi):
     monotonically with ``h``, so (2.9) has at most one root ``h > 0`` there.
     Units: 1/length.
     """
+    u, h, e = _natural(units, h)
+    if e is not None:
+        return np.ldexp(bar_balance(u, h, phi), -e)
     ct, dt = crease_lengths(units, h, phi)
     tc, td = _tension_terms(units, ct, dt)
     return tc + td
@@ -156,6 +183,10 @@ def energy_gradient(units: Units, h, phi):
     -------
     gh, gphi : ndarray
     """
+    u, h, e = _natural(units, h)
+    if e is not None:
+        gh, gphi = energy_gradient(u, h, phi)
+        return np.ldexp(gh, -e), gphi
     h = np.asarray(h, float)
     psi_c, psi_d = _angles(units, phi)
     ct, dt = crease_lengths(units, h, phi)
@@ -188,6 +219,10 @@ def energy_hessian(units: Units, h, phi):
     hh, hp, pp : ndarray
         Units 1/length^2, 1/length, 1.
     """
+    u, h, e = _natural(units, h)
+    if e is not None:
+        hh, hp, pp = energy_hessian(u, h, phi)
+        return np.ldexp(hh, -2 * e), np.ldexp(hp, -e), pp
     h = np.asarray(h, float)
     psi_c, psi_d = _angles(units, phi)
     ct, dt = crease_lengths(units, h, phi)

@@ -9,7 +9,7 @@ subclass also inherits the matching builtin, so callers may catch either
 from __future__ import annotations
 
 __all__ = ["CkoError", "InvalidUnitError", "InvalidParameterError", "SpecError", "InfeasibleDesignError",
-           "FabricationError", "VerificationError", "BusyError"]
+           "FabricationError", "VerificationError", "BusyError", "OutputError"]
 
 
 class CkoError(Exception):
@@ -53,3 +53,10 @@ class VerificationError(CkoError, RuntimeError):
 
 class BusyError(CkoError, RuntimeError):
     """Another ``cko`` process holds the lock of the output directory (nothing was written)."""
+
+
+class OutputError(CkoError, OSError):
+    """An output directory or file cannot be written (read-only, a file where a directory should be, full disk).
+
+    The message names the path and the system's reason.
+    """

@@ -60,6 +60,9 @@ def kinematic_twist(units: Units, length, shift):
     ``phi + shift`` in ``[0, pi]``: 0 if the crease is longer than ``length``
     everywhere, pi if shorter everywhere.
     """
+    u = units.normalized                 # natural length unit (exact): squares stay in the double range
+    if u is not units:
+        return kinematic_twist(u, np.ldexp(np.asarray(length, float), -units.length_exponent), shift)
     x = (length ** 2 - units.ring_offset_sq) / (4.0 * units.rR)
     return 2.0 * np.arcsin(np.sqrt(np.clip(x, 0.0, 1.0))) - shift
 
@@ -74,6 +77,7 @@ def folded_flat_twist(units: Units, stationary=False):
     (2.10) at ``h = 0`` that is not an energy maximum along ``phi`` (NaN if
     none); this is the ``phi_f`` that decides cases 3(i)-(iii).
     """
+    units = units.normalized             # angles only: work in the natural length unit
     if not stationary:
         return kinematic_twist(units, units.c, 0.0)
     pe = folded_flat_stationary_points(units)
@@ -97,6 +101,7 @@ def folded_flat_stationary_points(units: Units):
     phi : (..., K) ndarray
         Roots sorted, NaN padded (``K >= 1``).
     """
+    units = units.normalized             # angles only: the scan runs in the natural length unit
     flat = units.ravel()
     N = flat.size
     pf = folded_flat_twist(flat)

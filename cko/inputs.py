@@ -8,10 +8,12 @@ else.  What this module reads is bounded before it is parsed:
   file;
 * text must be UTF-8 (a UTF-8 byte-order mark is allowed); Latin-1, UTF-16
   or broken UTF-8 is refused with the byte offset, never with the content;
-* YAML without aliases (an alias tree of a few hundred bytes expands to
-  gigabytes), without duplicate keys (the last one would win silently),
-  nested at most :data:`MAX_DEPTH` deep, and with ``1e-3`` read as the number
-  a user means (YAML 1.1 wants ``1.0e-3``);
+* YAML whose expanded tree, aliases followed, has at most
+  :data:`MAX_NODES` nodes and :data:`MAX_DEPTH` levels (an alias tree of a
+  few hundred bytes expands to gigabytes; anchors and aliases as
+  ``yaml.safe_dump`` writes them are fine), without recursive aliases, without
+  duplicate keys (the last one would win silently), and with ``1e-3`` read as
+  the number a user means (YAML 1.1 wants ``1.0e-3``);
 * JSON without ``NaN``/``Infinity`` and nested at most :data:`MAX_DEPTH` deep;
 * numbers finite (:func:`require_finite`);
 * values echoed in messages cut to :data:`MAX_ECHO` characters
@@ -25,9 +27,13 @@ Examples
 >>> load_yaml_text("n: 1e-3\\nm: 1.5e3", "spec")
 {'n': 0.001, 'm': 1500.0}
 >>> load_yaml_text("a: &x [1, 2]\\nb: *x", "spec")
+{'a': [1, 2], 'b': [1, 2]}
+>>> bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\\n" + "".join(
+...     f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\\n" for p, c in zip("abcdef", "bcdefg"))
+>>> load_yaml_text(bomb, "spec")
 Traceback (most recent call last):
 ...
-cko.errors.SpecError: spec: line 2: YAML aliases (*x) are not allowed
+cko.errors.SpecError: spec: line 6: with its aliases followed, the YAML has more than 200000 values (aliases expand it)
 >>> shorten("x" * 1000, 12)
 "'xxxxxxxx..."
 """
@@ -66,20 +72,75 @@ LIMITS = {
 #: before Python's recursion limit.
 MAX_DEPTH = 32
 
+#: Most values (scalars, mappings, lists) a YAML document may have with its
+#: aliases followed.  The largest accepted catalog (1000 designs of ~20
+#: values) has ~2e4; 2e5 bounds what a few hundred bytes of aliases can
+#: expand to (a 10-level alias tree: 10^10) while leaving an order of
+#: magnitude for real catalogs.
+MAX_NODES = 200_000
+
 #: Longest echo of an input value in a message, characters.
 MAX_ECHO = 60
 
 
 def shorten(value, limit=MAX_ECHO):
-    """``repr(value)`` cut to ``limit`` characters (``...`` marks the cut); cheap for huge values."""
-    if isinstance(value, str) and len(value) > limit:
-        value = value[:limit]                       # repr of a prefix: never of a 10 MB field
-    elif isinstance(value, (list, tuple, dict)) and len(value) > limit:
-        value = type(value)(list(value)[:limit]) if not isinstance(value, dict) else dict(list(value.items())[:limit])
-    try:
-        text = repr(value)
-    except Exception:                               # pragma: no cover (repr of an exotic object)
-        text = f"<{type(value).__name__}>"
+    """``repr``-like text of ``value``, at most ``limit`` characters, in time bounded by ``limit``.
+
+    Unlike ``repr``, never renders more of a value than it shows: a list of ten 10 MB strings, a
+    dict nested 1000 deep or a 5000-digit integer cost ~``limit`` steps.
+
+    Examples
+    --------
+    >>> shorten(["x" * 10**7] * 10, 20)
+    "['xxxxxxxxxxxxxxx..."
+    >>> shorten({"z": [0, 1.5]})
+    "{'z': [0, 1.5]}"
+    """
+    parts = []
+    room = [limit + 4]                          # a little more than shown: the cut is marked below
+
+    def put(text):
+        parts.append(text[:max(room[0], 0)])
+        room[0] -= len(text)
+        return room[0] > 0
+
+    def walk(v):
+        if room[0] <= 0:
+            return False
+        if isinstance(v, dict):
+            if not put("{"):
+                return False
+            for i, (k, x) in enumerate(v.items()):
+                if (i and not put(", ")) or not walk(k) or not put(": ") or not walk(x):
+                    return False
+            return put("}")
+        if isinstance(v, (list, tuple, set, frozenset)):
+            opening, closing = "[]" if isinstance(v, list) else "()" if isinstance(v, tuple) else "{}"
+            if not put(opening):
+                return False
+            for i, x in enumerate(v):
+                if (i and not put(", ")) or not walk(x):
+                    return False
+            return put(closing)
+        if isinstance(v, str):
+            return put(str.__repr__(str(v[:max(room[0], 1)])))
+        if isinstance(v, (bytes, bytearray)):
+            return put(repr(bytes(v[:max(room[0], 1)])))
+        if isinstance(v, bool) or v is None:
+            return put(repr(v))
+        if isinstance(v, int):
+            if v.bit_length() > 200:            # ~60 digits: int -> str is quadratic, and refused past 4300 digits
+                return put(f"<an integer of {int(v.bit_length() * math.log10(2)) + 1} digits>")
+            return put(int.__repr__(v))
+        if isinstance(v, float):
+            return put(float.__repr__(v))
+        try:
+            return put(repr(v))
+        except Exception:                       # pragma: no cover (an exotic object's repr)
+            return put(f"<{type(v).__name__}>")
+
+    walk(value)
+    text = "".join(parts)
     return text if len(text) <= limit else text[:max(limit - 3, 1)] + "..."
 
 
@@ -166,9 +227,6 @@ class _Loader(yaml.SafeLoader):
         self._depth = 0
 
     def compose_node(self, parent, index):
-        if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
-            raise _Refused(f"YAML aliases (*{shorten(event.anchor, 40)[1:-1]}) are not allowed", event.start_mark)
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
@@ -176,6 +234,12 @@ class _Loader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
+
+    def get_single_node(self):
+        node = super().get_single_node()
+        if node is not None:
+            _check_expanded(node)
+        return node
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -191,6 +255,40 @@ class _Loader(yaml.SafeLoader):
                     if duplicate:
                         raise _Refused(f"duplicate key {shorten(key, 40)}", key_node.start_mark)
         return super().construct_mapping(node, deep=deep)
+
+
+def _check_expanded(root):
+    """Refuse a composed YAML graph whose tree, aliases followed, exceeds :data:`MAX_NODES` or :data:`MAX_DEPTH`,
+    or that refers to itself.  Memoised per node: linear in the graph, not in the tree."""
+    size, depth = {}, {}
+    stack = [(root, False)]
+    open_ = set()
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        children = []
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [x for pair in node.value for x in pair]
+        if done:
+            open_.discard(key)
+            size[key] = 1 + sum(size[id(c)] for c in children)
+            depth[key] = 1 + max((depth[id(c)] for c in children), default=0)
+            if size[key] > MAX_NODES:
+                raise _Refused(f"with its aliases followed, the YAML has more than {MAX_NODES} values "
+                               "(aliases expand it)", node.start_mark)
+            if depth[key] > MAX_DEPTH:
+                raise _Refused(f"with its aliases followed, the YAML is nested more than {MAX_DEPTH} levels deep",
+                               node.start_mark)
+            continue
+        if key in size:
+            continue
+        if key in open_:
+            raise _Refused("a YAML alias refers to the collection that contains it", node.start_mark)
+        open_.add(key)
+        stack.append((node, True))
+        stack.extend((c, False) for c in children if id(c) not in size)
 
 
 # YAML 1.1 reads 1e-3 and 1.5e3 as strings (its floats need a dot and a signed exponent); users mean numbers.
@@ -211,6 +309,8 @@ def load_yaml_text(text, label, *, error=SpecError):
         problem = getattr(exc, "problem", None)
         raise error(f"{label}: not valid YAML" + (f" at line {mark.line + 1}" if mark else "")
                     + (f" ({shorten(problem, 80)[1:-1]})" if problem else "")) from None
+    except ValueError as exc:                      # an integer of more than 4300 digits
+        raise error(f"{label}: a number in the YAML is too long ({shorten(str(exc), 80)[1:-1]})") from None
     except (RecursionError, MemoryError):          # pragma: no cover (the depth bound comes first)
         raise error(f"{label}: YAML nested too deeply") from None
 

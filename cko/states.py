@@ -19,7 +19,7 @@ list is complete by construction, not by sampling from initial guesses.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -107,6 +107,10 @@ def zero_energy_states(units: Units):
         ``lambda = sin(pi/n)`` the cell is an isosceles trapezoid and the
         states are exactly at ``phi = 0`` and ``phi_s`` (remark 2.1).
     """
+    u = units.normalized                 # natural length unit (exact): h^2 stays in the double range
+    if u is not units:
+        h, phi = zero_energy_states(u)
+        return np.ldexp(h, units.length_exponent[..., None]), phi
     om = units.one_minus_lam
     merged = np.abs(om) <= tol.LAMBDA_ATOL
     real = (om >= 0.0) | merged
@@ -151,6 +155,10 @@ def balance_height(units: Units, phi):
         there is none (the energy then increases with ``h`` from ``h = 0``).
     has_root : ndarray of bool
     """
+    u = units.normalized                 # natural length unit: 1/L^3 of the Newton steps stays finite
+    if u is not units:
+        h, has_root = balance_height(u, phi)
+        return np.ldexp(h, units.length_exponent), has_root
     phi = np.broadcast_to(np.asarray(phi, float), units.shape)
     ct, dt = crease_lengths(units, 0.0, phi)
     s, has_root = balance_root_sq(ct * ct, dt * dt, 1.0 / units.c + 1.0 / units.d)
@@ -313,7 +321,19 @@ def stable_states(units: Units) -> StateSet:
     >>> s = stable_states(Units(6, 1.0, 2.0, 5.0, 1.5))
     >>> [round(float(x), 4) for x in s.h[s.kind >= 0]]
     [4.8924, 4.3185]
+
+    Lengths: the states are found in each unit's natural length unit
+    (:attr:`Units.normalized`, exact), where every tolerance of
+    :mod:`cko.tolerances` applies as stated, and heights are returned in the
+    caller's unit; results do not depend on the unit (``LENGTH_MIN`` to
+    ``LENGTH_MAX``).
     """
+    u = units.normalized
+    if u is not units:
+        s = stable_states(u)
+        e = units.length_exponent
+        return replace(s, h=np.ldexp(s.h, e[..., None]), saddle_h=np.ldexp(s.saddle_h, e),
+                       h0=np.ldexp(s.h0, e))
     if units.size > BATCH:
         flat = units.ravel()
         parts = [_stable_states(flat[i:i + BATCH]) for i in range(0, flat.size, BATCH)]

@@ -89,7 +89,8 @@ th { background: #f3f3f3; position: sticky; top: 0; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 td.reason { max-width: 28em; font-size: 12px; }
 .ok { background: #e3f4e1; } .check-failed { background: #fff3cd; }
-.infeasible, .invalid, .fabrication-refused { background: #f8d7da; } .skipped { background: #eee; }
+.infeasible, .invalid, .fabrication-refused { background: #f8d7da; } .error { background: #f1b0b7; }
+.skipped { background: #eee; }
 img { width: 150px; border: 1px solid #ddd; }
 """
 

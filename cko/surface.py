@@ -5,16 +5,28 @@ Three sources, as in the design spec: an expression ``R(z)``; an implicit
 not unique); a profile table ``z, radius`` interpolated by a monotone-preserving
 C1 spline (PCHIP), so a monotone profile gives a monotone radius (remark 3.2).
 Lengths in the spec's unit.
+
+The spec and the profile table may come from someone else: the expressions
+are parsed and bounded by :mod:`cko.expr`; the table is read by
+:func:`cko.inputs.read_text` (a regular UTF-8 file of at most
+``LIMITS["profile"]`` bytes, never a FIFO, a device or a directory) and
+parsed here, every refusal naming the design, the field and the line, never
+the file's content; floating-point warnings of the evaluation are silenced
+and its non-finite or non-positive results refused by one :class:`SpecError`.
 """
 
 from __future__ import annotations
 
+import io
+import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import SpecError
 from .expr import compile_expression
+from .inputs import read_text, shorten
 from .roots import bracketed_root, golden_section_min
 
 __all__ = ["TargetSurface"]
@@ -71,11 +83,14 @@ class TargetSurface:
         return self
 
     def _check_samples(self, where):
-        R = self.radius(self.samples()[1])
-        if not np.all(np.isfinite(R)) or np.any(R <= 0):
-            bad = self.samples()[1][~(np.isfinite(R) & (R > 0))][0]
-            raise SpecError(f"{where}: the radius must be finite and > 0 on [z1, z2]; at z = {bad:.6g} it is "
-                            f"{self.radius(np.array([bad]))[0]:.6g}")
+        with np.errstate(all="ignore"):
+            R, z = self.samples()
+            R = np.asarray(R, dtype=float)
+            good = np.isfinite(R) & (R > 0)
+        if not np.all(good):
+            i = int(np.argmin(good))
+            raise SpecError(f"{where}: the radius must be finite and > 0 on [z1, z2]; at z = {z[i]:.6g} it is "
+                            f"{R[i]:.6g}")
 
     # ---------------------------------------------------------------- geometry
     def radius(self, z):
@@ -174,6 +189,10 @@ def _implicit_radius(g, lo, hi, field):
         return out
 
     def radius(z):
+        with np.errstate(all="ignore"):          # non-finite values of g: refused by _check_samples, silently
+            return _radius(z)
+
+    def _radius(z):
         z = np.asarray(z, float)
         flat = z.ravel()
         if "spline" not in guide:
@@ -206,20 +225,90 @@ def _implicit_radius(g, lo, hi, field):
     return radius
 
 
+#: Longest accepted field of a profile table, characters (a double needs at most ~25).
+PROFILE_FIELD_MAX = 100
+
+
 def _profile_radius(path, base_dir, z1, z2, field):
-    """PCHIP interpolation of a ``z,radius`` CSV table (header line allowed)."""
-    import os
+    """PCHIP interpolation of a ``z,radius`` CSV table read within bounds (:func:`read_profile`)."""
+    if not isinstance(path, str) or not path:
+        raise SpecError(f"{field}: expected the path of a CSV file, got {shorten(path, 40)}")
     full = path if base_dir is None or os.path.isabs(path) else os.path.join(base_dir, path)
-    try:
-        data = np.genfromtxt(full, delimiter=",", names=True, dtype=float)
-        z, r = np.asarray(data["z"], float), np.asarray(data["radius"], float)
-    except (OSError, ValueError) as exc:
-        raise SpecError(f"{field}: cannot read {path!r} as a CSV table with columns z,radius ({exc})") from None
-    if z.size < 2 or not np.all(np.isfinite(z)) or not np.all(np.isfinite(r)) or np.any(np.diff(z) <= 0):
-        raise SpecError(f"{field}: {path!r} needs at least two rows with finite values and strictly increasing z")
-    if z1 < z[0] or z2 > z[-1]:
-        raise SpecError(f"{field}: the table covers z in [{z[0]:g}, {z[-1]:g}], not the requested [{z1:g}, {z2:g}]")
+    z, r, lines = read_profile(full, field)
+    if z1 < z[0]:
+        raise SpecError(f"{field}: z1 = {z1:g} is below the table's first z (line {lines[0]}); "
+                        "the table must cover [z1, z2]")
+    if z2 > z[-1]:
+        raise SpecError(f"{field}: z2 = {z2:g} is above the table's last z (line {lines[-1]}); "
+                        "the table must cover [z1, z2]")
     from scipy.interpolate import PchipInterpolator
 
-    spline = PchipInterpolator(z, r)
-    return spline, f"profile {path}"
+    with np.errstate(all="ignore"):
+        spline = PchipInterpolator(z, r)
+
+    def radius(zz):
+        with np.errstate(all="ignore"):      # overflowing slopes of extreme tables: inf, refused by _check_samples
+            return spline(zz)
+    return radius, f"profile {path}"
+
+
+def read_profile(path, field):
+    """``(z, radius, line_numbers)`` of a CSV profile table: ``z,radius`` header, then rows of two numbers.
+
+    The file is read by :func:`cko.inputs.read_text` (regular file, size
+    limit, UTF-8).  Blank lines and ``#`` comments are skipped; the header
+    may be commented (``# z,radius``, as ``numpy.savetxt`` writes it).  Every
+    row holds two finite numbers, the radius > 0, ``z`` strictly increasing;
+    at least two rows.  Each refusal names ``field`` and the line, never the
+    file's content.
+
+    Raises
+    ------
+    SpecError
+    """
+    text = read_text(path, field, kind="profile")
+    where = f"{field}: {shorten(path, 200)}"
+    header = None
+    zs, rs, lines = [], [], []
+    for k, line in enumerate(io.StringIO(text, newline="\n"), start=1):   # lazily, split at \n only
+        body = line.partition("#")[0]
+        if header is None:
+            named = body if body.strip() else line.lstrip(" \t#")
+            if named.count(",") == 1 and [c.strip().lower() for c in named.split(",")] == ["z", "radius"]:
+                header = k
+                continue
+            if not line.strip() or not body.strip():
+                continue                                          # blank line or comment before the header
+            raise SpecError(f"{where}: line {k}: expected the header line z,radius before the data "
+                            "(columns z and radius, comma-separated)")
+        if not body.strip():
+            continue
+        count = body.count(",") + 1                               # before split(): a 16 MB line of commas
+        if count != 2:
+            raise SpecError(f"{where}: line {k}: expected 2 comma-separated values (z,radius), got {count}")
+        cells = body.split(",")
+        row = []
+        for name, cell in zip(("z", "radius"), cells):
+            cell = cell.strip()
+            try:
+                if len(cell) > PROFILE_FIELD_MAX:
+                    raise ValueError
+                x = float(cell)
+            except ValueError:
+                raise SpecError(f"{where}: line {k}: the {name} value is not a number") from None
+            if not math.isfinite(x):
+                raise SpecError(f"{where}: line {k}: the {name} value is not a finite number")
+            row.append(x)
+        if row[1] <= 0:
+            raise SpecError(f"{where}: line {k}: the radius must be > 0")
+        if zs and row[0] <= zs[-1]:
+            raise SpecError(f"{where}: line {k}: z must increase strictly (it does not exceed z on line {lines[-1]})")
+        zs.append(row[0])
+        rs.append(row[1])
+        lines.append(k)
+    if header is None:
+        raise SpecError(f"{where}: no header line z,radius (the table is empty or has no header)")
+    if len(zs) < 2:
+        raise SpecError(f"{where}: {len(zs)} data row{'' if len(zs) == 1 else 's'} after the header "
+                        f"(line {header}); at least two are needed")
+    return np.array(zs), np.array(rs), lines

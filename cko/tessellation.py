@@ -55,13 +55,22 @@ class Tessellation:
     z0: float = 0.0
 
     @classmethod
-    def from_dict(cls, design):
-        """The tessellation of a ``design.json`` object (:meth:`cko.design.DesignResult.to_dict`)."""
-        layers = design["layers"]
-        col = lambda k: np.array([float(L[k]) for L in layers])
-        b = np.append(col("b"), float(layers[-1]["a"]))
-        return cls(int(design["n"]), b, col("c"), col("beta"), col("h1"), col("phi1"), col("h2"), col("phi2"),
-                   float(design["rings"][0]["z"]))
+    def from_dict(cls, design, label="design.json", *, max_cells=None):
+        """The tessellation of a ``design.json`` object (:meth:`cko.design.DesignResult.to_dict`), checked first.
+
+        ``n`` must be an integer in the schema's range, every layer's numbers
+        finite and in range, consecutive layers and the rings consistent
+        (:func:`cko.design_record.design_tessellation`); ``max_cells`` bounds
+        ``m x n``.
+
+        Raises
+        ------
+        FabricationError
+            ``"<label>: field '<field>': <reason>"`` for the first problem found.
+        """
+        from .design_record import design_tessellation
+
+        return design_tessellation(design, label, max_cells=max_cells)
 
     @property
     def m(self):

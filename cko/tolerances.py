@@ -154,3 +154,63 @@ SOLID_SKIN_CROSSING_RTOL = 1e-3
 #: exact polytope computed in double precision, so double precision is right.
 SOLID_RELATIVE_PRECISION = 1e-12
 
+
+# ------------------------------------------------------------------ length range
+#: Range of every length given to the unit model (``a``, ``b``, ``c``; the
+#: ring radii and heights of designs), in the caller's unit.  The solvers run
+#: in each unit's natural length unit (a power of two near ``c``, an exact
+#: rescaling: :attr:`cko.unit.Units.normalized`), so results do not depend on
+#: the unit anywhere in this range; its ends keep the lengths derived in the
+#: caller's unit finite and full-precision: ring radii ``b / (2 sin(pi/n))``
+#: (up to ~1600 b for n <= 10^4), ``d < a + c``, and no subnormal number
+#: (below 2.2e-308, fewer than 53 bits).  Beyond it, a unit is refused
+#: (InvalidUnitError), never analysed with overflowed numbers.
+LENGTH_MIN = 1e-300
+LENGTH_MAX = 1e300
+
+# ------------------------------------------------------------------ design.json integrity
+#: Relative tolerance of the consistency checks of a design.json read by
+#: ``cko fabricate`` (:mod:`cko.design_record`): ``a_i == b_{i+1}`` (relative
+#: to the larger edge), ring radii ``ring_radius(b, n)`` (relative to the
+#: radius), ring heights ``z0 + cumsum(h1)`` (relative to the largest height
+#: or the total height) and twists ``cumsum(phi1)`` (relative to the largest
+#: twist or pi).  cko writes every number with ``repr`` (exact round trip)
+#: from these very formulas, so an untouched file agrees to the rounding of
+#: a cumulative sum (~m eps, 2e-12 for 10^4 layers); 1e-9 is far above that
+#: and far below any deliberate edit (1 um on a 1 km design).
+DESIGN_RECORD_RTOL = 1e-9
+
+#: Largest relative crease strain ``|c~ - c| / c``, ``|d~ - d| / d`` of a
+#: design.json's designed states ``(h1, phi1)`` and ``(h2, phi2)`` accepted by
+#: ``cko fabricate``: every designed state is a zero-energy state of its
+#: layer's cell.  The closed-form solvers place them to ~4e-16 (the paper's
+#: designs), the baseline optimiser (``--method baseline``) to ~5e-11; 1e-6
+#: leaves room for both and still refuses an edited ``c``, ``beta``, ``h2``
+#: or ``phi2`` that would change a part by more than 1 um per metre.
+DESIGN_RECORD_STRAIN_RTOL = 1e-6
+
+# ------------------------------------------------------------------ solid clearances
+#: Shell and hinged solids: the panel thickness may be at most this fraction
+#: of the *touching thickness*, the smallest ``t`` at which two parts of
+#: facets that share no vertex (panels ``facet +- (t/2) n``, vertex joints)
+#: touch or a part reaches the tube's axis (its inside closes up), exact by
+#: separating axes (``cko.solid.build._touching_thickness``); hinged, also
+#: the thickness at which panels that share no crease (only a vertex) touch.
+#: Measured (shell), the union keeps its genus up to 0.99 x the touching
+#: thickness on the paper's designs and 24 random bistable tessellations,
+#: and often loses it right beyond: at 1.0 to 1.05 x where the panels reach
+#: the axis (n = 3), at 1.1 x on figures 11a and 12a and 14 of the 24; so
+#: the touching thickness itself leaves no margin.  0.9 keeps a tenth of it open
+#: (parts that nearly touch make the union fragile and print fused) and
+#: still fits the default 1.2 mm on every design the tests fabricate; the
+#: tightest, the profiled 20 x 40 design at 40 mm per unit, touches from
+#: 1.455 mm, so the truss's 0.8 would refuse it.
+SOLID_THICKNESS_CLEARANCE_FRACTION = 0.9
+
+#: Parts of facets that share no vertex which already touch at zero thickness
+#: (closer than this fraction of the design's extent: coplanar facets of a
+#: state folded flat overlap) touch whatever the thickness; they are the
+#: design's own contacts, not the thickness's, and set no limit.  1e-9 is far
+#: above the rounding of exact geometry (~1e-15 of the extent) and far below
+#: any real clearance.
+SOLID_DESIGN_CONTACT_RTOL = 1e-9

@@ -15,13 +15,43 @@ every function of the package works on one unit or on a million.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 
 from .errors import InvalidUnitError
 
-__all__ = ["Units", "valley_length", "ring_radius", "flat_cell", "is_valid_unit", "alpha_and_convexity"]
+__all__ = ["Units", "valley_length", "ring_radius", "flat_cell", "is_valid_unit", "alpha_and_convexity",
+           "n_max", "length_exponent"]
+
+
+@cache
+def n_max():
+    """Largest ``n`` accepted anywhere: the ``"n"`` maximum of ``cko/schemas/design.schema.json``.
+
+    One constant for the API (:class:`Units`), ``cko analyze`` and design specs,
+    read from the schema so that the three cannot disagree.
+    """
+    import json
+    from importlib import resources
+
+    with resources.files("cko").joinpath("schemas", "design.schema.json").open() as f:
+        return int(json.load(f)["properties"]["n"]["maximum"])
+
+
+def length_exponent(*lengths):
+    """Exponent ``e`` of the power of two ``2**e`` just above the largest of ``lengths``, elementwise.
+
+    Dividing lengths by ``2**e`` (``np.ldexp(x, -e)``) is exact, so a
+    computation done in that unit gives bit for bit the result of the same
+    computation in the caller's unit, wherever the latter neither overflows
+    nor underflows: the model is scale-free, and its squared and cubed lengths
+    (crease lengths squared, ``1/L^3`` in the Hessian) stay near 1 instead of
+    leaving the double range for lengths beyond ~1e+-100.  ``e = 0`` where
+    the largest is 0, inf or NaN.
+    """
+    m = lengths[0] if len(lengths) == 1 else np.maximum.reduce(np.broadcast_arrays(*lengths))
+    return np.frexp(np.asarray(m, float))[1]
 
 
 def valley_length(b, c, beta):
@@ -48,7 +78,9 @@ def valley_length(b, c, beta):
     5.0
     """
     b, c, beta = np.asarray(b, float), np.asarray(c, float), np.asarray(beta, float)
-    return np.sqrt((b - c) ** 2 + 4.0 * b * c * np.sin(0.5 * beta) ** 2)
+    e = length_exponent(b, c)                  # exact rescaling: no overflow of b c or (b - c)^2
+    b, c = np.ldexp(b, -e), np.ldexp(c, -e)
+    return np.ldexp(np.sqrt((b - c) ** 2 + 4.0 * b * c * np.sin(0.5 * beta) ** 2), e)
 
 
 def ring_radius(edge, n):
@@ -72,8 +104,13 @@ def flat_cell(a, b, c, beta):
     vertices : (..., 4, 2) ndarray
         ``B1, B2, A2, A1`` in counter-clockwise order for a convex cell; NaN
         where the cell does not exist (``|c - a| < d < c + a`` fails).
+        Computed in the length unit of :func:`length_exponent` (exact), so
+        squared lengths neither overflow nor underflow.
     """
     a, b, c, beta = np.broadcast_arrays(*(np.asarray(x, float) for x in (a, b, c, beta)))
+    e = length_exponent(a, b, c)
+    if np.any(e):
+        return np.ldexp(flat_cell(*(np.ldexp(x, -e) for x in (a, b, c)), beta), e[..., None, None])
     B1 = np.zeros(a.shape + (2,))
     B2 = np.stack([b, np.zeros_like(b)], axis=-1)
     A1 = np.stack([c * np.cos(beta), c * np.sin(beta)], axis=-1)
@@ -90,8 +127,14 @@ def flat_cell(a, b, c, beta):
 
 
 def _cell_angles(vertices):
-    """Interior angles of quadrilaterals ``(..., 4, 2)`` via ``atan2`` (accurate near 0 and pi)."""
-    P = vertices
+    """Interior angles of quadrilaterals ``(..., 4, 2)`` via ``atan2`` (accurate near 0 and pi).
+
+    The cross and dot products are formed in the length unit of
+    :func:`length_exponent` (exact), so they neither overflow nor underflow.
+    """
+    with np.errstate(invalid="ignore"):
+        e = length_exponent(np.max(np.abs(vertices), axis=(-2, -1)))
+    P = np.ldexp(vertices, -e[..., None, None]) if np.any(e) else vertices
     prev = np.roll(P, 1, axis=-2) - P
     nxt = np.roll(P, -1, axis=-2) - P
     cross = nxt[..., 0] * prev[..., 1] - nxt[..., 1] * prev[..., 0]
@@ -116,6 +159,9 @@ def alpha_and_convexity(a, b, c, beta):
     convex : ndarray of bool
     """
     a, b, c, beta = np.broadcast_arrays(*(np.asarray(x, float) for x in (a, b, c, beta)))
+    e = length_exponent(a, b, c)               # angles only: work in the unit 2**e (exact)
+    if np.any(e):
+        a, b, c = (np.ldexp(x, -e) for x in (a, b, c))
     d = valley_length(b, c, beta)
     # Heron, 16 area^2 = ((a + c)^2 - d^2) (d^2 - (a - c)^2), with both factors
     # formed from the inputs instead of from the rounded d: with
@@ -141,13 +187,17 @@ def alpha_and_convexity(a, b, c, beta):
 def is_valid_unit(n, a, b, c, beta):
     """Mask of valid units, the conditions :class:`Units` enforces, without raising.
 
-    ``n`` an integer ``>= 3``, lengths finite and ``> 0``, ``0 < beta < pi``,
-    the flat cell exists (``|c - a| < d < c + a``) and is strictly convex.
+    ``n`` an integer, ``3 <= n <= n_max()``, lengths finite and in
+    ``[LENGTH_MIN, LENGTH_MAX]``, ``0 < beta < pi``, the flat cell exists
+    (``|c - a| < d < c + a``) and is strictly convex.
     """
+    from .tolerances import LENGTH_MAX, LENGTH_MIN
+
     n, a, b, c, beta = np.broadcast_arrays(*(np.asarray(x, float) for x in (n, a, b, c, beta)))
-    ok = (n >= 3) & (n == np.round(n))
+    with np.errstate(invalid="ignore"):
+        ok = (n >= 3) & (n <= n_max()) & (n == np.round(n))
     for x in (a, b, c):
-        ok &= np.isfinite(x) & (x > 0)
+        ok &= np.isfinite(x) & (x >= LENGTH_MIN) & (x <= LENGTH_MAX)
     ok &= np.isfinite(beta) & (beta > 0) & (beta < np.pi)
     with np.errstate(invalid="ignore"):
         d = valley_length(b, c, beta)
@@ -157,7 +207,9 @@ def is_valid_unit(n, a, b, c, beta):
 
 
 def _describe(index, value):
-    return f"{value:.17g}" if index is None else f"{value:.17g} (unit {index})"
+    # the shortest digits that read back as the value: 1e-301, not 1.0000000000000001e-301; 4, not 4.0
+    text = repr(float(value)).removesuffix(".0")
+    return text if index is None else f"{text} (unit {index})"
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,10 +219,12 @@ class Units:
     Parameters
     ----------
     n : int array_like
-        Cells per layer, ``n >= 3``.
+        Cells per layer, an integer with ``3 <= n <= n_max()`` (the design
+        schema's maximum).
     a, b, c : array_like
         Top edge, bottom edge and mountain crease lengths (any length unit,
-        > 0).
+        in ``[LENGTH_MIN, LENGTH_MAX] = [1e-300, 1e300]``, see
+        :mod:`cko.tolerances`; results scale with them exactly).
     beta : array_like
         Angle between bottom edge and mountain crease, radians, in ``(0, pi)``.
 
@@ -201,13 +255,22 @@ class Units:
         arrays = np.broadcast_arrays(
             np.asarray(self.n), *(np.asarray(x, dtype=float) for x in (self.a, self.b, self.c, self.beta))
         )
-        n_float = arrays[0].astype(float)
+        try:
+            n_float = arrays[0].astype(float)
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidUnitError(f"n = {np.ravel(arrays[0])[0]!r} violates the condition: n must be an "
+                                   "integer") from None
         is_int = np.isfinite(n_float) & (n_float == np.round(n_float))
         if not np.all(is_int):
             where, i = _first_bad(~is_int)
             raise InvalidUnitError(f"n = {n_float.flat[i]:g}{where} violates the condition: n must be an integer")
-        n_raw = n_float
-        n = n_raw.astype(np.int64)
+        # the range before the cast: 1e300 would wrap to a negative int64
+        for bad, cond in ((n_float < 3, "n >= 3"),
+                          (n_float > n_max(), f"3 <= n <= {n_max()} (the largest n of the design schema)")):
+            if np.any(bad):
+                where, i = _first_bad(bad)
+                raise InvalidUnitError(f"n = {n_float.flat[i]:g}{where} violates the condition {cond}")
+        n = n_float.astype(np.int64)
         object.__setattr__(self, "n", n)
         for name, arr in zip(("a", "b", "c", "beta"), arrays[1:]):
             object.__setattr__(self, name, np.array(arr, dtype=float))
@@ -215,6 +278,10 @@ class Units:
 
     # ------------------------------------------------------------------ validity
     def _validate(self):
+        from .tolerances import LENGTH_MAX, LENGTH_MIN
+
+        span = f"{LENGTH_MIN:g} <= {{}} <= {LENGTH_MAX:g} (the supported range of lengths; the model is scale-free: " \
+               "express the lengths in another unit)"
         checks = [
             ("n", self.n, self.n >= 3, "n >= 3"),
             ("a", self.a, np.isfinite(self.a) & (self.a > 0), "a > 0 (finite)"),
@@ -222,7 +289,8 @@ class Units:
             ("c", self.c, np.isfinite(self.c) & (self.c > 0), "c > 0 (finite)"),
             ("beta", self.beta, np.isfinite(self.beta) & (self.beta > 0) & (self.beta < np.pi),
              "0 < beta < pi (radians)"),
-        ]
+        ] + [(name, getattr(self, name), (getattr(self, name) >= LENGTH_MIN) & (getattr(self, name) <= LENGTH_MAX),
+              span.format(name)) for name in ("a", "b", "c")]
         for name, value, ok, cond in checks:
             if not np.all(ok):
                 where, i = _first_bad(~ok)
@@ -330,6 +398,9 @@ class Units:
     @cached_property
     def c_fs(self):
         """Flat-foldable mountain crease ``sqrt(r^2 + R^2 + 2 r R cos(2 pi/n))`` (case 1)."""
+        u = self.normalized
+        if u is not self:                   # the squares of the lengths may leave the double range
+            return np.ldexp(u.c_fs, self.length_exponent)
         return np.sqrt(self.ring_offset_sq + 4.0 * self.rR * np.cos(np.pi / self.n) ** 2)
 
     @cached_property
@@ -366,7 +437,37 @@ class Units:
     def is_flat_foldable(self):
         """``c = c_fs`` (case 1): the folded-flat and locked states coincide, to tolerance."""
         from .tolerances import GEOMETRY_RTOL
-        return np.abs(self.c ** 2 - self.c_fs ** 2) <= GEOMETRY_RTOL * self.length_scale_sq
+        u = self.normalized
+        return np.abs(u.c ** 2 - u.c_fs ** 2) <= GEOMETRY_RTOL * u.length_scale_sq
+
+    # ------------------------------------------------------- natural length unit
+    @cached_property
+    def length_exponent(self):
+        """Integer array ``e`` with ``c = m 2**e``, ``1/2 <= m < 1``: each unit's natural length unit ``2**e``."""
+        return length_exponent(self.c)
+
+    @cached_property
+    def normalized(self):
+        """The same units with lengths in their natural unit ``2**length_exponent`` (``1/2 <= c < 1``).
+
+        The model is scale-free (energies are ``U/(EA c)``), and the rescaling
+        by a power of two is exact, so every result computed on ``normalized``
+        is the caller's result bit for bit after multiplying lengths back by
+        ``2**e`` -- except that no squared or cubed length (``c~^2``,
+        ``(r R)^2``, ``1/c~^3``) can overflow or underflow: the solvers of
+        :mod:`cko.states`, :mod:`cko.folded_flat` and :mod:`cko.energy` run
+        on it.  ``self`` when already normalized.
+        """
+        e = self.length_exponent
+        if not np.any(e):
+            return self
+        new = object.__new__(Units)
+        object.__setattr__(new, "n", self.n)
+        object.__setattr__(new, "beta", self.beta)
+        for name in ("a", "b", "c"):
+            object.__setattr__(new, name, np.ldexp(getattr(self, name), -e))
+        object.__setattr__(new, "normalized", new)
+        return new
 
     @classmethod
     def trusted(cls, n, a, b, c, beta):
@@ -384,6 +485,8 @@ class Units:
         new = object.__new__(Units)
         for name in ("n", "a", "b", "c", "beta"):
             object.__setattr__(new, name, np.asarray(fn(getattr(self, name))))
+        if self.__dict__.get("normalized") is self:       # views of normalized units are normalized
+            object.__setattr__(new, "normalized", new)
         return new
 
     def __getitem__(self, index):

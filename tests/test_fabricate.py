@@ -36,7 +36,8 @@ def test_developable_design_gets_pattern_files_and_no_solid(tmp_path):
     d = designed(tmp_path, "fig10a")
     r = run("fabricate", d)
     assert r.returncode == 0, r.stderr
-    assert listing(d) == ["crease_pattern.dxf", "design.json", "model.png", "pattern.fold", "pattern.png"]
+    assert listing(d) == ["crease_pattern.dxf", "design.json", "fabrication.json", "model.png", "pattern.fold",
+                          "pattern.png"]                                        # fabrication.json: the record
     assert "fabrication checks passed (scale 5 mm per unit)" in r.stdout
     assert "cko fabricate: DXF" in r.stderr                         # progress on stderr
     design = json.loads((d / "design.json").read_text())
@@ -44,6 +45,7 @@ def test_developable_design_gets_pattern_files_and_no_solid(tmp_path):
     assert fab and all(c["passed"] for c in fab)
     assert any("FOLD frames isometric" in c["name"] for c in fab)
     assert design["fabrication"]["files"] == ["crease_pattern.dxf", "pattern.fold", "pattern.png", "model.png"]
+    assert json.loads((d / "fabrication.json").read_text())["files"] == design["fabrication"]["files"]
     assert design["fabrication"]["options"]["solid"] == "none"
     # a second run replaces, not duplicates, the fabrication checks
     assert run("fabricate", d).returncode == 0
@@ -115,7 +117,7 @@ def test_missing_or_broken_design_json_exits_2(tmp_path):
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "design.json").write_text('{"name": "x"}')
     r = run("fabricate", tmp_path / "bad")
-    assert r.returncode == 2 and "is not a cko design.json" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "design.json: field 'n': missing" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_a_failed_verification_exits_3_and_moves_nothing_into_place(tmp_path, monkeypatch, capsys):

@@ -9,6 +9,11 @@ height with ``S_i(h) = S``; the last layer closes the height, ``h_m = z2 - z_m``
 (3.6), and the residual is ``G(S) = S_m(z2 - z_m) - S``.  ``G`` is scanned
 over the whole range of ``S``, vectorised over all trial values at once, and
 every sign change is polished: each is an exact developable design.
+
+Everything runs in the design's natural length unit (an exact rescaling, see
+:mod:`cko.design.nondevelopable`): the finite-difference steps and floors of
+:func:`_newton_polish` and the least-squares search are then relative to the
+design's size, and the result does not depend on the spec's length unit.
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ import numpy as np
 from ..errors import InfeasibleDesignError
 from ..roots import bracketed_root
 from ..unit import alpha_and_convexity
-from .nondevelopable import check_tessellation_layers, layer_geometry, solve_nondevelopable, tessellation_from_rings
+from .nondevelopable import (_solve_nondevelopable, check_tessellation_layers, layer_geometry, natural_exponent,
+                             scale_tessellation, scaled_surface, tessellation_from_rings)
 
 __all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_SCAN", "EDGE_BISECTIONS"]
 
@@ -42,12 +48,18 @@ def angle_sum(n, surface, z0, R0, h):
     cell, non-convex cell, negative twist).
     """
     z0, R0, h = np.broadcast_arrays(*(np.asarray(x, float) for x in (z0, R0, h)))
-    R1 = surface.radius(z0 + h)
-    g = layer_geometry(n, R0, R1, h, np.zeros_like(h))
+    return np.where(h > 0, _layer_angle_sum(n, R0, surface.radius(z0 + h), h), np.nan)
+
+
+def _layer_angle_sum(n, R0, R1, h):
+    """``alpha + beta`` (rad) of the layer with rings ``R0``, ``R1`` and height ``h`` (h2 = 0), NaN where
+    it has no convex cell or a negative twist: :func:`~cko.design.nondevelopable.layer_geometry` and
+    :func:`~cko.unit.alpha_and_convexity`.  Arrays of one shape."""
     s = np.sin(np.pi / n)
-    alpha, convex = alpha_and_convexity(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"])
-    with np.errstate(invalid="ignore"):
-        ok = (g["phi1"] >= 0.0) & (np.abs(g["cosb"]) < 1) & convex & (h > 0)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        g = layer_geometry(n, R0, R1, h, 0.0)
+        alpha, convex = alpha_and_convexity(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"])
+        ok = (g["phi1"] >= 0.0) & (np.abs(g["cosb"]) < 1) & convex
     return np.where(ok, alpha + g["beta"], np.nan)
 
 
@@ -197,47 +209,133 @@ def _newton_polish(n, surface, h_start, S_start, S_lo, S_hi, iters=30):
     return h, U[-1]
 
 
-def _top_radius(n, R0, h, S):
-    """``R_{i+1}`` with ``S_i = S`` for a layer of bottom radius ``R0`` and height ``h``.
+#: Top radii scanned per layer by the least-squares march: log-spaced ratios ``R_{i+1} / R_i`` over (0.02, 50).
+R_SCAN = 400
+_R_RATIOS = np.geomspace(0.02, 50.0, R_SCAN)
+#: The scan starts with the cells within this many of ``R_i`` (plus the previous layer's ratio) on
+#: either side; a row whose nearest sign change is not proven inside that window scans the whole grid.
+R_WINDOW = 4
+_R_DLOG = float(np.log(_R_RATIOS[1] / _R_RATIOS[0]))
+_R_MID = R_SCAN // 2                        # _R_RATIOS[_R_MID - 1] < 1 < _R_RATIOS[_R_MID]
+#: Budget of the least-squares search, in residual evaluations (scipy's ``max_nfev``):
+#: ``min(LSQ_MAX_NFEV, LSQ_LAYER_BUDGET // m) = min(400, 9600 // m)`` for ``m`` layers.  Each evaluation
+#: marches the ``m`` layers once, and so does each Jacobian (all its forward-difference columns in one
+#: batch; at most one per evaluation): at most ``2 * 9600`` layers marched in sequence whatever ``m``
+#: (about 20 s at n = layers = 200 on the 2-core reference machine), the previous 400 evaluations up to m = 24.
+LSQ_MAX_NFEV = 400
+LSQ_LAYER_BUDGET = 9600
 
-    Scans the top radius over ``(0.02, 50) R0`` (log-spaced) for the sign change
-    of ``alpha + beta - S`` closest to ``R0`` and polishes it; NaN if none.
+
+def _top_residual(n, R1, R0, h, S):
+    """``alpha + beta - S`` of the layer with rings ``R0``, ``R1`` and height ``h > 0`` (h2 = 0); NaN if
+    infeasible: :func:`_layer_angle_sum` with the top ring given instead of read off the surface."""
+    return _layer_angle_sum(n, R0, R1, h) - S
+
+
+def _nearest_sign_change(n, R0, h, S, a, b):
+    """Cell (index into :data:`_R_RATIOS`) of the sign change of ``alpha + beta - S`` nearest ``R0``,
+    scanning the grid points ``a..b`` only; -1 where there is none there.
+
+    Returns ``(cell, decided)``: ``decided`` says that this is the whole
+    grid's answer (the cell is nearer, in ``|log(R / R0)|``, the whole-grid
+    scan's rule, than any cell the window leaves out, or the window is the
+    grid).
     """
-    s = np.sin(np.pi / n)
-    grid = R0 * np.geomspace(0.02, 50.0, 400)
+    grid = R0[:, None] * _R_RATIOS[None, a:b + 1]
+    shape = grid.shape
+    v = _top_residual(n, grid, np.broadcast_to(R0[:, None], shape), np.broadcast_to(h[:, None], shape),
+                      np.broadcast_to(S[:, None], shape))
+    change = np.isfinite(v[:, :-1]) & np.isfinite(v[:, 1:]) & (v[:, :-1] * v[:, 1:] <= 0)
+    key = np.where(change, np.abs(np.log(grid[:, :-1] / R0[:, None])), np.inf)
+    k = np.argmin(key, axis=1)               # the first of equal keys, as the whole-grid argmin
+    rows = np.arange(R0.size)
+    best = key[rows, k]
+    # cells left out: below a (nearest: a - 1) and from b on; |log| grows away from R0 on either side
+    out_lo = np.abs(np.log((R0 * _R_RATIOS[a - 1]) / R0)) if a > 0 else np.full(R0.size, np.inf)
+    out_hi = np.abs(np.log((R0 * _R_RATIOS[b]) / R0)) if b < R_SCAN - 1 else np.full(R0.size, np.inf)
+    bound = np.minimum(out_lo, out_hi)
+    decided = (best < bound) | np.isinf(bound)
+    return np.where(np.isfinite(best), a + k, -1), decided
 
-    def f(R1):
-        g = layer_geometry(n, np.full_like(R1, R0), R1, np.full_like(R1, h), np.zeros_like(R1))
-        alpha, convex = alpha_and_convexity(2 * R1 * s, 2 * R0 * s, g["c"], g["beta"])
-        ok = (g["phi1"] >= 0.0) & (np.abs(g["cosb"]) < 1) & convex
-        return np.where(ok, alpha + g["beta"] - S, np.nan)
 
-    v = f(grid)
-    br = np.nonzero(np.isfinite(v[:-1]) & np.isfinite(v[1:]) & (v[:-1] * v[1:] <= 0))[0]
-    if br.size == 0:
-        return np.nan
-    j = br[np.argmin(np.abs(np.log(grid[br] / R0)))]
-    return float(bracketed_root(f, np.array([grid[j]]), np.array([grid[j + 1]]))[0])
+def _top_radii(n, R0, h, S, reach=0.0):
+    """``R_{i+1}`` with ``S_i = S`` for layers of bottom radii ``R0`` and heights ``h``, elementwise.
+
+    The sign change of ``alpha + beta - S`` closest to ``R0`` (in ``log R``)
+    on a log-spaced scan of the top radius over ``(0.02, 50) R0``
+    (:data:`R_SCAN` points), polished by :func:`~cko.roots.bracketed_root`
+    (all rows in one call); NaN if there is none.  Only the grid points
+    within :data:`R_WINDOW` cells plus ``reach`` (a log ratio the caller
+    expects, e.g. the previous layer's) of ``R0`` are scanned first; rows
+    where a nearer sign change could lie outside that window are scanned
+    over the whole grid, so the cell is the whole-grid scan's.
+    """
+    R0, h, S = (np.atleast_1d(np.asarray(x, float)) for x in (R0, h, S))
+    w = R_WINDOW + int(np.ceil(min(reach, 10.0) / _R_DLOG))
+    a, b = max(_R_MID - 1 - w, 0), min(_R_MID + w, R_SCAN - 1)
+    cell, decided = _nearest_sign_change(n, R0, h, S, a, b)
+    if not decided.all():
+        u = np.flatnonzero(~decided)
+        cell[u] = _nearest_sign_change(n, R0[u], h[u], S[u], 0, R_SCAN - 1)[0]
+    out = np.full(R0.size, np.nan)
+    r = np.flatnonzero(cell >= 0)
+    if r.size:
+        j, R = cell[r], R0[r]
+        out[r] = bracketed_root(lambda R1, R_, hh, s: _top_residual(n, R1, R_, hh, s), R * _R_RATIOS[j],
+                                R * _R_RATIOS[j + 1], args=(R, h[r], S[r]))
+    return out
+
+
+def _top_radius(n, R0, h, S):
+    """:func:`_top_radii` of one layer (a float)."""
+    return float(_top_radii(n, R0, h, S)[0])
+
+
+def _march_rings(n, surface, m, P, stats=None):
+    """Rings and heights of the developable tessellations of the parameter rows ``P`` (``(k, m + 1)``).
+
+    Row ``p``: ``R_1 = p[0]``, ``S = p[1]``, ``h_1..h_{m-1} = p[2:]`` and
+    ``h_m`` closing the height; (3.2)-(3.6) and (3.9) hold exactly by
+    construction.  All rows are marched up together, one vectorised scan
+    and root per layer.  Returns ``(R, h, ok)``: ``R`` ``(k, m + 1)``, ``h``
+    ``(k, m)``, ``ok`` the rows where every layer exists (``R`` NaN from the
+    first missing layer on elsewhere).  ``stats`` (a dict) counts the
+    ``marches`` (batches) and ``layers`` (rows x layers solved).
+    """
+    P = np.atleast_2d(np.asarray(P, float))
+    k = P.shape[0]
+    span = surface.z2 - surface.z1
+    h = np.concatenate([P[:, 2:], (span - np.sum(P[:, 2:], axis=1))[:, None]], axis=1)
+    ok = np.all(h > 0, axis=1)
+    R = np.full((k, m + 1), np.nan)
+    R[:, 0] = P[:, 0]
+    reach = 0.0
+    for i in range(m):
+        rows = np.flatnonzero(ok)
+        if rows.size == 0:
+            break
+        r = _top_radii(n, R[rows, i], h[rows, i], P[rows, 1], reach)
+        if stats is not None:
+            stats["layers"] = stats.get("layers", 0) + rows.size
+        R[rows, i + 1] = r
+        good = np.isfinite(r)
+        ok[rows[~good]] = False
+        if np.any(good):
+            reach = float(np.max(np.abs(np.log(r[good] / R[rows[good], i]))))
+    if stats is not None:
+        stats["marches"] = stats.get("marches", 0) + 1
+    return R, h, ok
 
 
 def _rings_from_parameters(n, surface, m, p):
     """Rings of the developable tessellation with ``R_1 = p[0]``, ``S = p[1]``,
     ``h_1..h_{m-1} = p[2:]`` and ``h_m`` closing the height: (3.2)-(3.6) and
-    (3.9) hold exactly by construction."""
-    span = surface.z2 - surface.z1
-    h = np.concatenate([p[2:], [span - np.sum(p[2:])]])
-    if np.any(h <= 0):
-        return None, None
-    R = [p[0]]
-    for i in range(m):
-        r = _top_radius(n, R[-1], h[i], p[1])
-        if not np.isfinite(r):
-            return None, None
-        R.append(r)
-    return np.array(R), h
+    (3.9) hold exactly by construction.  ``(None, None)`` where a layer does not exist."""
+    R, h, ok = _march_rings(n, surface, m, np.asarray(p, float)[None, :])
+    return (R[0], h[0]) if ok[0] else (None, None)
 
 
-def least_squares_developable(surface, n, m):
+def least_squares_developable(surface, n, m, e=0, record=None):
     """Best developable design when no exact one exists.
 
     Developability (3.9) and (3.2)-(3.6) hold exactly by construction
@@ -245,7 +343,12 @@ def least_squares_developable(surface, n, m):
     h_1..h_{m-1})`` minimise the sum of squared distances of the rings to the
     generator, measured along the generator's normal (geometric, independent
     of how the surface is written).  scipy ``least_squares`` (trust region),
-    started from the non-developable design with uniform heights.
+    started from the non-developable design with uniform heights; its
+    forward-difference Jacobian (scipy's ``2-point`` steps) is one batched
+    march of the point and its ``m + 1`` perturbed parameter vectors.  The
+    search is bounded by an evaluation budget (:data:`LSQ_LAYER_BUDGET`), not by time:
+    stopped there, it returns its best point so far (the fit checks say how
+    good it is) and says so in ``record``.
 
     Returns
     -------
@@ -255,11 +358,18 @@ def least_squares_developable(surface, n, m):
     ------
     InfeasibleDesignError
         If no feasible developable tessellation is found near the start.
+
+    ``surface`` in the natural length unit ``2**e`` of :func:`solve_developable`
+    (the default ``e = 0``: lengths as they are); messages in the caller's unit.
+    ``record`` (a dict), if given, receives the search's ``evaluations``,
+    ``jacobians``, ``budget`` (the evaluation budget), ``converged`` (False
+    when it stopped at the budget), scipy's ``message``, and the ``marches``
+    and ``layer_solves`` (rows x layers) of :func:`_march_rings`.
     """
     from scipy.optimize import least_squares
 
     try:
-        start = solve_nondevelopable(surface, n, m)
+        start = _solve_nondevelopable(surface, n, m, None, np.zeros(m), e)
     except InfeasibleDesignError as exc:
         raise InfeasibleDesignError(f"no exact developable design with {m} layers of {n} cells was found, and the "
                                     f"least-squares search has no start: its start, the non-developable design "
@@ -268,28 +378,48 @@ def least_squares_developable(surface, n, m):
     p0 = np.concatenate([[start.radii[0], S0], start.h1[:-1]])
     scale = float(np.max(start.radii))
     dz = 1e-6 * (surface.z2 - surface.z1)
+    stats = {"marches": 0, "layers": 0}
 
-    def residual(p):
-        R, h = _rings_from_parameters(n, surface, m, p)
-        if R is None:
-            return np.full(m + 1, 1e3)
-        z = surface.z1 + np.concatenate([[0.0], np.cumsum(h)])
-        zc = np.clip(z, surface.z1, surface.z2)
-        slope = (surface.radius(np.minimum(zc + dz, surface.z2)) - surface.radius(np.maximum(zc - dz, surface.z1))) \
-            / (np.minimum(zc + dz, surface.z2) - np.maximum(zc - dz, surface.z1))
-        return (R - surface.radius(zc)) / np.sqrt(1.0 + slope ** 2) / scale
+    def residuals(P):
+        R, h, ok = _march_rings(n, surface, m, P, stats)
+        out = np.full(R.shape, 1e3)
+        if np.any(ok):
+            R, h = R[ok], h[ok]
+            z = surface.z1 + np.concatenate([np.zeros((h.shape[0], 1)), np.cumsum(h, axis=1)], axis=1)
+            zc = np.clip(z, surface.z1, surface.z2)
+            up, down = np.minimum(zc + dz, surface.z2), np.maximum(zc - dz, surface.z1)
+            slope = (surface.radius(up.ravel()) - surface.radius(down.ravel())).reshape(z.shape) / (up - down)
+            out[ok] = (R - surface.radius(zc.ravel()).reshape(z.shape)) / np.sqrt(1.0 + slope ** 2) / scale
+        return out
 
-    res = least_squares(residual, p0, method="trf", x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        max_nfev=400)
+    def fun(p):
+        return residuals(p[None, :])[0]
+
+    def jac(p):
+        # scipy's 2-point forward differences (approx_derivative without bounds), all columns in one march
+        # with the point itself: every row of a batch has its roots solved by the same solver, so a layer
+        # that a column leaves unchanged has the point's ring bit for bit and differences to exactly 0
+        step = np.sqrt(np.finfo(float).eps) * np.where(p >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(p))
+        dx = (p + step) - p
+        F = residuals(np.vstack([p, p + np.diag(step)]))
+        return ((F[1:] - F[0]) / dx[:, None]).T
+
+    budget = int(min(LSQ_MAX_NFEV, max(LSQ_LAYER_BUDGET // m, 1)))
+    res = least_squares(fun, p0, jac=jac, method="trf", x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        max_nfev=budget)
+    if record is not None:
+        record.update(evaluations=int(res.nfev), jacobians=int(res.njev), budget=budget,
+                      converged=bool(res.status > 0), message=str(res.message), marches=stats["marches"],
+                      layer_solves=stats["layers"])
     R, h = _rings_from_parameters(n, surface, m, res.x)
     if R is None:
         raise InfeasibleDesignError(f"no developable design with {m} layers of {n} cells was found, exact or "
                                     "least-squares")
-    check_tessellation_layers(n, R, h, np.zeros(m))
+    check_tessellation_layers(n, R, h, np.zeros(m), e)
     return tessellation_from_rings(n, R, h, np.zeros(m), surface.z1)
 
 
-def solve_developable(surface, n, m):
+def solve_developable(surface, n, m, record=None):
     """Every exact developable tessellation of ``m`` layers on ``surface``, and the chosen one.
 
     Returns
@@ -298,7 +428,9 @@ def solve_developable(surface, n, m):
     branches : list of Tessellation
     exact : bool
         False when no exact design exists and ``chosen`` is the constrained
-        least-squares design of :func:`least_squares_developable`.
+        least-squares design of :func:`least_squares_developable`; then
+        ``record`` (a dict), if given, receives that search's record (its
+        evaluations against its budget, and whether it converged).
 
     Raises
     ------
@@ -306,11 +438,23 @@ def solve_developable(surface, n, m):
         For a radius that is not monotone (remark 3.2), or when not even a
         least-squares developable design is found.
 
+    SpecError
+        If the surface's lengths leave the supported range.
+
     Notes
     -----
     Choice rule: the solution with the most uniform layer heights (smallest
-    ``max h / min h``).
+    ``max h / min h``).  Solved in the natural length unit (module
+    docstring); the tessellations are returned in the spec's unit.
     """
+    e = natural_exponent(surface)
+    chosen, branches, exact = _solve_developable(scaled_surface(surface, e), n, m, e, record)
+    k = next(i for i, t in enumerate(branches) if t is chosen)
+    branches = [scale_tessellation(t, e) for t in branches]
+    return branches[k], branches, exact
+
+
+def _solve_developable(surface, n, m, e, record=None):
     if not surface.is_monotone():
         raise InfeasibleDesignError("the radius is not monotone in z: a developable CKO tessellation can only "
                                     "approximate surfaces whose radius is monotone (remark 3.2); "
@@ -320,7 +464,7 @@ def solve_developable(surface, n, m):
         # One layer has no interior vertex; on a cylinder every layer is a
         # parallelogram Kresling layer with alpha + beta = pi: (3.9) holds for
         # any heights, and uniform ones are the natural (closed-form) choice.
-        t = solve_nondevelopable(surface, n, m, h1=None, h2=0.0)
+        t = _solve_nondevelopable(surface, n, m, None, np.zeros(m), e)
         return t, [t], True
     # dense towards S = pi (thin layers, many of them) on both sides, and uniform over the whole range
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
@@ -334,7 +478,7 @@ def solve_developable(surface, n, m):
         sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
         idx = np.nonzero(sign)[0]
     if idx.size == 0:
-        t = least_squares_developable(surface, n, m)
+        t = least_squares_developable(surface, n, m, e, record)
         return t, [t], False
     branches, roots = [], []
     for k in idx:
@@ -376,7 +520,7 @@ def solve_developable(surface, n, m):
     good, refusals = [], []
     for R, h1 in branches:
         try:
-            check_tessellation_layers(n, R, h1, np.zeros(m))
+            check_tessellation_layers(n, R, h1, np.zeros(m), e)
             good.append(tessellation_from_rings(n, R, h1, np.zeros(m), surface.z1))
         except InfeasibleDesignError as exc:
             refusals.append(str(exc))

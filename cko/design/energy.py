@@ -58,7 +58,8 @@ def layer_barrier(n, R_bottom, R_top, h1, h2, c_ref=1.0):
     (``1 - lambda <= LAMBDA_ATOL``), or no saddle).
     """
     R_bottom, R_top, h1, h2 = np.broadcast_arrays(*(np.asarray(x, float) for x in (R_bottom, R_top, h1, h2)))
-    g = layer_geometry(n, R_bottom, R_top, h1, h2)
+    with np.errstate(all="ignore"):      # degenerate rings (a radius 0 at the end of a scan): NaN, refused below
+        g = layer_geometry(n, R_bottom, R_top, h1, h2)
     s = np.sin(np.pi / n)
     # phi1 >= 0 (the tall-layer limit phi1 = 0 included, to rounding) and two distinct states
     ok = (g["phi1"] >= 0.0) & (g["one_minus_lam"] > tol.LAMBDA_ATOL) & (np.abs(g["cosb"]) < 1.0) \
@@ -224,6 +225,10 @@ def solve_energy(n, targets):
     t0 = targets[0]
     first, rng = first_layer_branches(n, t0["h1"], t0["h2"], t0["barrier"])
     if not first:
+        if not np.all(np.isfinite(rng)):
+            raise InfeasibleDesignError(f"layer 1: no valid bistable unit has c_1 = 1, h1 = {t0['h1']:g}, "
+                                        f"h2 = {t0['h2']:g} (heights are in units of c_1, (4.1); a layer this "
+                                        "thin has its two states merged or no convex cell)")
         # 12 digits: a target just outside the range must not print as its end
         raise InfeasibleDesignError(f"layer 1: barrier {t0['barrier']:.12g} is not reachable with h1 = {t0['h1']:g}, "
                                     f"h2 = {t0['h2']:g}, c_1 = 1; achievable barriers: [{rng[0]:.12g}, {rng[1]:.12g}]")
@@ -237,6 +242,10 @@ def solve_energy(n, targets):
         if not grown:
             lo = min(r[0] for r in ranges)
             hi = max(r[1] for r in ranges)
+            if not (np.isfinite(lo) and np.isfinite(hi)):
+                raise InfeasibleDesignError(f"layer {i}: no valid bistable unit has h1 = {t['h1']:g}, "
+                                            f"h2 = {t['h2']:g} (units of c_1, (4.1)) on any branch of the layers "
+                                            "below")
             raise InfeasibleDesignError(f"layer {i}: barrier {t['barrier']:.12g} is not reachable with "
                                         f"h1 = {t['h1']:g}, h2 = {t['h2']:g} on any branch of the layers below; "
                                         f"achievable barriers: [{lo:.12g}, {hi:.12g}] (units of EA c_1)")

@@ -20,9 +20,14 @@ from ..tessellation import Tessellation
 from .baseline import baseline_developable, baseline_energy, baseline_nondevelopable
 from .developable import solve_developable
 from .energy import solve_energy
-from .nondevelopable import solve_nondevelopable
+from .nondevelopable import natural_exponent, scale_tessellation, scaled_surface, solve_nondevelopable
 
-__all__ = ["DesignResult", "solve"]
+__all__ = ["DesignResult", "solve", "BASELINE_MAX_LAYERS"]
+
+#: Largest number of layers (or energy targets) ``method="baseline"`` accepts: the largest size the
+#: benchmark runs the baseline at (``cko.bench.solvers.LAYERS``).  SLSQP on ~6 m variables has no bound in
+#: time beyond its 2000 iterations of O(m^3) each; the project's own solvers take every size the schema allows.
+BASELINE_MAX_LAYERS = 100
 
 
 @dataclass
@@ -116,20 +121,30 @@ def _solve_surface(spec, base_dir, method="auto"):
     h2 = _heights(spec, m, "folded", 0.0)
     developable = spec["developable"]
     t0 = time.perf_counter()
+    search = {}
     if developable and spec.get("heights"):
         raise SpecError(f"design {name!r}: field 'heights': developable designs solve for their heights "
                         "(h2 = 0); leave heights out")
     if method == "baseline":
+        _check_baseline_size(name, "layers", m)
+        # the paper's formulation, in the design's natural length unit (exact rescaling, as the solvers do)
+        e = _named(name, natural_exponent, surface)
+        unit_surface = scaled_surface(surface, e)
+        down = lambda x: None if x is None else np.ldexp(x, -e)  # noqa: E731
         if developable:
-            t, res = _named(name, baseline_developable, surface, n, m)
+            t, res = _named(name, baseline_developable, unit_surface, n, m)
         else:
-            t, res = _named(name, baseline_nondevelopable, surface, n, m, h1=h1, h2=h2)
+            t, res = _named(name, baseline_nondevelopable, unit_surface, n, m, h1=down(h1), h2=down(h2))
+        t = scale_tessellation(t, e)
         label, nbranch = f"baseline: SLSQP on the paper's formulation ({res.message})", 1
     elif developable:
-        t, branches, exact = _named(name, solve_developable, surface, n, m)
+        t, branches, exact = _named(name, solve_developable, surface, n, m, record=search)
         label = ("shooting on the developability constant (3.9), exact" if exact else
                  "no exact developable design: constrained least squares ((3.2)-(3.6), (3.9) exact; "
                  "ring distance to the generator minimised)")
+        if not exact and not search["converged"]:
+            label += (f"; stopped at its budget of {search['budget']} evaluations before converging: the best "
+                      "design found so far, the fit checks say how good it is")
         nbranch = len(branches) if exact else 0
     else:
         t = _named(name, solve_nondevelopable, surface, n, m, h1=h1, h2=h2)
@@ -138,13 +153,24 @@ def _solve_surface(spec, base_dir, method="auto"):
     fit_checks, fit = surface_checks(t, surface, spec["surface"].get("tolerance"))
     checks = design_checks(t, developable=developable) + fit_checks
     solver = {"method": label, "seconds": seconds, "residual": fit["max_ring_error"], "branches": nbranch}
+    if search:                              # the least-squares search ran: its record against its budget
+        solver["least_squares"] = {k: search[k] for k in ("evaluations", "jacobians", "budget", "converged",
+                                                           "message")}
     return DesignResult(spec, t, checks, fit, solver)
+
+
+def _check_baseline_size(name, field, m):
+    if m > BASELINE_MAX_LAYERS:
+        raise SpecError(f"design {name!r}: field {field!r}: {m} is more than the baseline solver takes "
+                        f"(method 'baseline', SLSQP, at most {BASELINE_MAX_LAYERS}: the sizes of the benchmark); "
+                        "the default method solves it")
 
 
 def _solve_energy(spec, method="auto"):
     name, n, targets = spec["name"], spec["n"], spec["targets"]
     t0 = time.perf_counter()
     if method == "baseline":
+        _check_baseline_size(name, "targets", len(targets))
         chosen, res = _named(name, baseline_energy, n, targets)
         branches, label = [chosen], f"baseline: SLSQP on (4.2) ({res.message})"
     else:

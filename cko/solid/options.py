@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from numbers import Integral, Real
+from numbers import Integral
 
 import manifold3d as m3
 import trimesh
 
+from ..crease_pattern import positive_number
 from ..errors import FabricationError
+from ..inputs import shorten
 
 #: Solid models, see :mod:`cko.solid`.
 SOLID_MODES = ("shell", "hinged", "truss")
@@ -37,6 +38,18 @@ PANEL_OVERHANG = 0.125
 #: the union slow and fragile and would print fused.
 TRUSS_CLEARANCE_FRACTION = 0.8
 
+#: Smallest length of a solid's part (thickness, gap, web, radii), mm: 10 um
+#: is finer than any printer resolves (resin ~25 um in the plane, FDM layers
+#: of 50 um and more), and a thinner part is degenerate next to the design
+#: (a web of 1e-300 mm has flat hulls that qhull refuses).
+MIN_PRINTABLE_MM = 0.01
+
+#: Largest number of circular segments of a truss's cylinders and spheres:
+#: at 256 a 10 mm bar deviates from its circle by under 1 um, far below any
+#: printer's resolution; more only multiplies the triangles (and a spec's
+#: ``segments: 1e9`` would exhaust memory).
+MAX_SEGMENTS = 256
+
 #: Truss mode: default bar radius (mm), clipped to a third of the smallest
 #: facet inradius (so the default joint, 1.5 x the bar, is at most half of
 #: it) and to the clearances of :data:`TRUSS_CLEARANCE_FRACTION`.
@@ -53,7 +66,10 @@ class SolidOptions:
         Model, see :mod:`cko.solid`.
     thickness_mm : float
         Panel thickness ``t`` (shell, hinged).  Default 1.2 mm, the
-        conventions' starting point for a rigid panel.
+        conventions' starting point for a rigid panel.  :func:`make_solid`
+        refuses more than :data:`cko.tolerances.SOLID_THICKNESS_CLEARANCE_FRACTION`
+        of the thickness at which parts that share no vertex touch (hinged:
+        panels that share no crease) or the tube's inside closes.
     gap_mm : float
         Hinged: smallest clear distance ``g`` between the panels of two faces
         that share a crease.  Default 0.8 mm.
@@ -71,7 +87,11 @@ class SolidOptions:
         to the clearances (but at least ``r_b``).
     segments : int
         Circular segments of cylinders and spheres (manifold3d rounds a
-        sphere's up to a multiple of 4); at least 3.
+        sphere's up to a multiple of 4); 3 to :data:`MAX_SEGMENTS`.
+
+    Every length is checked by :func:`cko.crease_pattern.positive_number`
+    (a number of mm, not a bool or string, from :data:`MIN_PRINTABLE_MM` to
+    100 m).
 
     Raises
     ------
@@ -92,10 +112,10 @@ class SolidOptions:
             raise FabricationError(f"solid option 'mode' must be one of {', '.join(map(repr, SOLID_MODES))}, "
                                    f"got {self.mode!r}")
         for name in ("thickness_mm", "gap_mm", "web_mm"):
-            _positive(name, getattr(self, name))
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
         for name in ("bar_radius_mm", "joint_radius_mm"):
             if getattr(self, name) is not None:
-                _positive(name, getattr(self, name))
+                object.__setattr__(self, name, _positive(name, getattr(self, name)))
         if self.web_mm >= self.thickness_mm:
             raise FabricationError(f"solid option 'web_mm' must be less than thickness_mm = {self.thickness_mm:g}, "
                                    f"got {self.web_mm:g}")
@@ -104,12 +124,16 @@ class SolidOptions:
             raise FabricationError(f"solid option 'joint_radius_mm' must be at least bar_radius_mm = "
                                    f"{self.bar_radius_mm:g}, got {self.joint_radius_mm:g}")
         if isinstance(self.segments, bool) or not isinstance(self.segments, Integral) or self.segments < 3:
-            raise FabricationError(f"solid option 'segments' must be an integer >= 3, got {self.segments!r}")
+            raise FabricationError(f"solid option 'segments' must be an integer >= 3, got {shorten(self.segments)}")
+        if self.segments > MAX_SEGMENTS:
+            raise FabricationError(f"solid option 'segments' must be at most {MAX_SEGMENTS} (finer circles only "
+                                   f"multiply the triangles), got {shorten(self.segments)}")
 
 
 def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value) or value <= 0:
-        raise FabricationError(f"solid option '{name}' must be positive, got {value!r}")
+    """``value`` as a float: the fabrication options' one validator (a number of mm, from
+    :data:`MIN_PRINTABLE_MM` to 100 m)."""
+    return positive_number(value, name, at_least=MIN_PRINTABLE_MM, prefix="solid option")
 
 
 @dataclass

@@ -4,12 +4,16 @@ type: object
 additionalProperties: false
 properties:
   catalog:
-    description: a catalog file, or a list of them
+    description: >
+      a catalog file, or a list of them (paths relative to the working
+      directory); loaded by cko.catalog.load_catalogs
     oneOf:
-      - {type: string, minLength: 1}
-      - {type: array, items: {type: string, minLength: 1}, minItems: 1}
+      - {type: string, minLength: 1, maxLength: 4096}
+      - {type: array, items: {type: string, minLength: 1, maxLength: 4096}, minItems: 1, maxItems: 1000}
   fabrication:
-    description: fabrication defaults under every catalog's own (keys of a spec's fabrication block)
+    description: >
+      fabrication defaults under every catalog's own (keys of a spec's
+      fabrication block, checked per design by the design schema)
     type: object
     default: {}
   figures:
