@@ -34,7 +34,6 @@ import os
 
 from .errors import SpecError
 from .inputs import shorten
-from .inputs import shorten
 from .spec import read_yaml, validate_spec
 
 __all__ = ["RESERVED", "merge_defaults", "catalog_specs", "load_catalogs"]

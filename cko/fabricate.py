@@ -477,7 +477,7 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
             options = FabricationOptions.from_spec({"fabrication": {**options.flat(), **overrides}})
         return design, t, previous, options
 
-    prepare(options)                                          # refuse a bad input before touching the directory
+    prepare(options)                      # refuse a bad input before touching the directory (not even its mtime)
     with directory_lock(directory):
         design, t, previous, options = prepare(options)       # again under the lock: what this run uses
         result = fabricate_design(t, directory, name=design.get("name", "design"),

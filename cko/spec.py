@@ -69,8 +69,9 @@ MAX_LIST = 10_000
 MAX_FIELD = 120
 
 
+@lru_cache(maxsize=1)
 def schema():
-    """The design-spec JSON schema (a dict)."""
+    """The design-spec JSON schema (a dict, read once: do not modify it)."""
     with open(SCHEMA_PATH) as f:
         return json.load(f)
 
@@ -83,25 +84,25 @@ def _validator():
 
 
 # ------------------------------------------------------------------ echoes
-class _Str(str):
+class _Short:
+    """Mixin: a ``repr`` cut by :func:`cko.inputs.shorten` (jsonschema's messages ``repr`` the instance)."""
+
     __slots__ = ()
 
     def __repr__(self):
         return shorten(self)
 
 
-class _List(list):
+class _Str(_Short, str):
     __slots__ = ()
 
-    def __repr__(self):
-        return shorten(self)
 
-
-class _Dict(dict):
+class _List(_Short, list):
     __slots__ = ()
 
-    def __repr__(self):
-        return shorten(self)
+
+class _Dict(_Short, dict):
+    __slots__ = ()
 
 
 class _Int(int):
@@ -355,13 +356,7 @@ def read_yaml(path, label, *, kind="spec", what=None, missing="{label}: cannot r
         raise SpecError(missing.format(label=label, reason=exc.strerror or type(exc).__name__)) from None
     except (TypeError, ValueError):
         raise SpecError(missing.format(label=label, reason="not a valid path")) from None
-    text = read_text(path, what or kind, kind=kind)
-    try:
-        return load_yaml_text(text, label)
-    except SpecError:
-        raise
-    except (ValueError, OverflowError, RecursionError) as exc:     # e.g. an integer of more than 4300 digits
-        raise SpecError(f"{label}: not valid YAML ({shorten(str(exc), 80)[1:-1]})") from None
+    return load_yaml_text(read_text(path, what or kind, kind=kind), label)
 
 
 def load_spec(spec, *, name=None):

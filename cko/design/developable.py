@@ -286,11 +286,6 @@ def _top_radii(n, R0, h, S, reach=0.0):
     return out
 
 
-def _top_radius(n, R0, h, S):
-    """:func:`_top_radii` of one layer (a float)."""
-    return float(_top_radii(n, R0, h, S)[0])
-
-
 def _march_rings(n, surface, m, P, stats=None):
     """Rings and heights of the developable tessellations of the parameter rows ``P`` (``(k, m + 1)``).
 
