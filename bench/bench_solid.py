@@ -1,11 +1,11 @@
-"""Benchmark of the 3D-printable solids (cko.solid).  Not a test: run it by hand.
+"""Benchmark of the 3D-printable solids (cko.fabrication.solid).  Not a test: run it by hand.
 
     python bench/bench_solid.py [--repeat 3] [--sizes 6x10,10x20,20x40] [--json PATH]
 
 For each design ``m x n`` (layers x cells; non-developable surface designs on
 the hyperboloid of figure 8a, ``radius = 3 sqrt(1 + 3 z^2 / 25)``,
 ``-5 <= z <= 5``) and each mode, the median wall time of ``repeat`` calls
-of :func:`cko.solid.make_solid` (``time.perf_counter``; booleans, mesh
+of :func:`cko.fabrication.solid.make_solid` (``time.perf_counter``; booleans, mesh
 conversion and every verification check included), with default options.
 All modes of a design use one scale: the smallest of 10, 20, 40 mm per
 design unit at which the default hinge (0.8 mm gap at 1.2 mm panels) fits,
@@ -29,8 +29,8 @@ import trimesh
 
 import cko
 from cko.errors import FabricationError
-from cko.mesh import facet_mesh
-from cko.solid import SOLID_MODES, SolidOptions, make_solid, resolve_options
+from cko.design.mesh import facet_mesh
+from cko.fabrication.solid import SOLID_MODES, SolidOptions, make_solid, resolve_options
 
 SURFACE = {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-5, 5]}
 SCALES = (10.0, 20.0, 40.0)

@@ -128,7 +128,7 @@ OVERLAP_AREA_RTOL = 1e-9
 SOLID_BBOX_ATOL_MM = 1e-6
 
 #: A shell or hinged solid's volume must equal the Monte-Carlo quadrature of
-#: the union of its parts (``cko.solid``) to this relative error.  The
+#: the union of its parts (``cko.fabrication.solid``) to this relative error.  The
 #: quadrature (2**16 samples) has a standard error below 0.5 % of the volume
 #: (``Var(1/k) <= 1/4``, parts overlapping to at most half their total
 #: volume), so 3 % is six standard errors; a wrong thickness, a lost group of
@@ -137,7 +137,7 @@ SOLID_VOLUME_RTOL = 0.03
 
 #: Two skin edges of a solid's facet prisms (shell panels, hinged webs) that
 #: pass within this fraction of the prisms' half thickness of each other
-#: cross (``cko.solid``), and a crossing point covered by no other part
+#: cross (``cko.fabrication.solid``), and a crossing point covered by no other part
 #: deeper than this is on the surface, where the union would touch itself:
 #: rotational symmetry makes the skin edges along a ring cross exactly.
 #: 1e-3 of a half thickness (0.6 um for 1.2 mm panels) is far above double
@@ -159,7 +159,7 @@ SOLID_RELATIVE_PRECISION = 1e-12
 #: Range of every length given to the unit model (``a``, ``b``, ``c``; the
 #: ring radii and heights of designs), in the caller's unit.  The solvers run
 #: in each unit's natural length unit (a power of two near ``c``, an exact
-#: rescaling: :attr:`cko.unit.Units.normalized`), so results do not depend on
+#: rescaling: :attr:`cko.model.unit.Units.normalized`), so results do not depend on
 #: the unit anywhere in this range; its ends keep the lengths derived in the
 #: caller's unit finite and full-precision: ring radii ``b / (2 sin(pi/n))``
 #: (up to ~1600 b for n <= 10^4), ``d < a + c``, and no subnormal number
@@ -170,7 +170,7 @@ LENGTH_MAX = 1e300
 
 # ------------------------------------------------------------------ design.json integrity
 #: Relative tolerance of the consistency checks of a design.json read by
-#: ``cko fabricate`` (:mod:`cko.design_record`): ``a_i == b_{i+1}`` (relative
+#: ``cko fabricate`` (:mod:`cko.design.record`): ``a_i == b_{i+1}`` (relative
 #: to the larger edge), ring radii ``ring_radius(b, n)`` (relative to the
 #: radius), ring heights ``z0 + cumsum(h1)`` (relative to the largest height
 #: or the total height) and twists ``cumsum(phi1)`` (relative to the largest
@@ -194,7 +194,7 @@ DESIGN_RECORD_STRAIN_RTOL = 1e-6
 #: of the *touching thickness*, the smallest ``t`` at which two parts of
 #: facets that share no vertex (panels ``facet +- (t/2) n``, vertex joints)
 #: touch or a part reaches the tube's axis (its inside closes up), exact by
-#: separating axes (``cko.solid.build._touching_thickness``); hinged, also
+#: separating axes (``cko.fabrication.solid.build._touching_thickness``); hinged, also
 #: the thickness at which panels that share no crease (only a vertex) touch.
 #: Measured (shell), the union keeps its genus up to 0.99 x the touching
 #: thickness on the paper's designs and 24 random bistable tessellations,

@@ -1,6 +1,6 @@
 """Shared helpers of the test-suite: an independent stable-state finder.
 
-``brute_force_minima`` knows nothing of the closed forms of ``cko.states``: it
+``brute_force_minima`` knows nothing of the closed forms of ``cko.model.states``: it
 samples ``Ubar`` densely on the domain ``h >= 0, 0 <= phi <= phi_s``, takes
 every local minimum of the samples (and of their minimum over ``h`` per
 twist), and polishes it by bounded quasi-Newton minimisation (scipy
@@ -14,11 +14,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from cko.energy import energy_bar, energy_gradient, energy_hessian
-from cko.landscape import grid_local_minima
-from cko.states import zero_energy_states
-from cko.tessellation import Tessellation
-from cko.unit import Units, is_valid_unit
+from cko.model.energy import energy_bar, energy_gradient, energy_hessian
+from cko.model.landscape import grid_local_minima
+from cko.model.states import zero_energy_states
+from cko.design.tessellation import Tessellation
+from cko.model.unit import Units, is_valid_unit
 
 
 def assert_matches_brute_force(result, args, grid=241):
@@ -137,7 +137,7 @@ def brute_force_minima(n, a, b, c, beta, grid=241):
 def grid_mountain_pass(n, a, b, c, beta, state_a, state_b, grid=801):
     """Lowest energy level at which two states are joined inside the domain.
 
-    Independent of ``cko.states``: the domain is sampled on a ``grid x grid``
+    Independent of ``cko.model.states``: the domain is sampled on a ``grid x grid``
     lattice, nodes are added in order of increasing energy and merged with
     their already-added 4-neighbours (union-find); the pass is the energy of
     the node whose addition first joins the nodes nearest to the two states.

@@ -17,8 +17,8 @@ import textwrap
 
 import pytest
 
-import cko.analysis
-import cko.batch
+import cko.model.analysis
+import cko.pipeline.batch
 import cko.design
 from test_workflow import copy_project
 
@@ -41,7 +41,7 @@ INJECT = textwrap.dedent('''
     # Test fault injection: the solver raises for the entries named *boom, the unit analysis for beta = 1.25.
     import os
     if os.environ.get("CKO_TEST_FAULT") == "1":
-        import cko.analysis
+        import cko.model.analysis
         import cko.design
 
         def _fault(real):
@@ -52,13 +52,13 @@ INJECT = textwrap.dedent('''
             return wrapped
 
         cko.design.solve = _fault(cko.design.solve)
-        _analyze = cko.analysis.analyze_unit
+        _analyze = cko.model.analysis.analyze_unit
 
         def _analyze_fault(n, a, b, c, beta):
             if beta == 1.25:                                  # the unit named unit-boom
                 raise RuntimeError("injected fault in the unit analysis")
             return _analyze(n, a, b, c, beta)
-        cko.analysis.analyze_unit = _analyze_fault
+        cko.model.analysis.analyze_unit = _analyze_fault
 ''')
 
 
@@ -104,14 +104,14 @@ def test_an_unexpected_exception_becomes_the_entry_status(tmp_path, monkeypatch,
 
     if stage == "solve":
         monkeypatch.setattr(cko.design, "solve", fault)
-        record = cko.batch.solve_entry({"name": "x", **HYPERBOLOID}, tmp_path)
+        record = cko.pipeline.batch.solve_entry({"name": "x", **HYPERBOLOID}, tmp_path)
         on_disk = json.loads((tmp_path / "design.json").read_text())
     else:
-        monkeypatch.setattr(cko.analysis, "analyze_unit", fault)
-        record = cko.batch.analyze_entry({"name": "u", **CATALOG["designs"]["unit-good"]}, tmp_path)
+        monkeypatch.setattr(cko.model.analysis, "analyze_unit", fault)
+        record = cko.pipeline.batch.analyze_entry({"name": "u", **CATALOG["designs"]["unit-good"]}, tmp_path)
         on_disk = json.loads((tmp_path / "analysis.json").read_text())
         assert (tmp_path / "landscape.png").stat().st_size > 0      # a placeholder saying why
     assert record["status"] == on_disk["status"] == "error"
     assert "ZeroDivisionError" in record["reason"] and "a bug" in record["reason"]
     assert "Traceback" in capsys.readouterr().err
-    assert "error" in cko.batch.STATUSES
+    assert "error" in cko.pipeline.batch.STATUSES

@@ -7,10 +7,10 @@ import pytest
 import yaml
 
 from cko import FabricationError, SpecError, solve
-from cko.batch import analyze_entry, fabricate_entry, solve_entry
-from cko.catalog import catalog_specs, load_catalogs, merge_defaults
-from cko.fabricate import fabricate
-from cko.summary import COLUMNS, summary_rows, write_summary_csv, write_summary_html
+from cko.pipeline.batch import analyze_entry, fabricate_entry, solve_entry
+from cko.pipeline.catalog import catalog_specs, load_catalogs, merge_defaults
+from cko.fabrication.fabricate import fabricate
+from cko.pipeline.summary import COLUMNS, summary_rows, write_summary_csv, write_summary_html
 
 SURFACE = {"kind": "surface", "n": 6, "layers": 2, "surface": {"radius": "2 + 0.2*z", "z": [0, 2]}}
 

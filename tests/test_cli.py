@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from cko.cli import main
+from cko.pipeline.cli import main
 
 KEYS = {"n", "a", "b", "c", "beta", "d", "lambda", "classification", "case", "stable_states", "saddle", "barrier"}
 

@@ -16,10 +16,10 @@ from common import PAPER_DESIGNS, random_tessellation
 from scipy.spatial import cKDTree
 
 from cko import FabricationError, Tessellation, Units, VerificationError, solve, zero_energy_states
-from cko.crease_pattern import crease_pattern, is_one_sheet
-from cko.dxf import DxfOptions, perforation, verify_dxf, write_dxf
-from cko.fold import fold_document, fold_isometry, write_fold
-from cko.mesh import facet_mesh
+from cko.fabrication.crease_pattern import crease_pattern, is_one_sheet
+from cko.fabrication.exchange.dxf import DxfOptions, perforation, verify_dxf, write_dxf
+from cko.fabrication.exchange.fold import fold_document, fold_isometry, write_fold
+from cko.design.mesh import facet_mesh
 
 ATOL_MM = 1e-6
 
@@ -135,7 +135,7 @@ def test_random_design_layouts():
 # ---------------------------------------------------------------------------- DXF
 def _expected_creases(t, cp, scale):
     """Sorted lengths per DXF layer, from the tessellation and its 3D fold angles."""
-    from cko.mesh import fold_angles
+    from cko.design.mesh import fold_angles
 
     ring = fold_angles(t.vertices(1))["ring"]
     M = [np.repeat(t.c * scale, t.n)]
@@ -211,7 +211,7 @@ def test_dxf_verification_catches_wrong_lengths_and_duplicates(paper, tmp_path):
     cp = crease_pattern(t, scale_mm=scale)
     path = tmp_path / "cp.dxf"
     write_dxf(cp, path)
-    from cko.dxf import _sheet_content
+    from cko.fabrication.exchange.dxf import _sheet_content
 
     outlines, creases, layers, lengths, _ = _sheet_content(cp, 0, DxfOptions())
     ok = verify_dxf(path, outlines=outlines, creases=creases, layers=layers, lengths=lengths, sheet_mm=cp.sheet_mm)
@@ -306,7 +306,7 @@ def test_a_fan_that_would_overlap_is_split_with_tabs_and_said_so():
     assert len(cp.pieces) == 2 and "split into 2 pieces" in cp.notes[0]
     _check_layout(t, cp, 40.0)
     # whole, with its seam tab, the sheet would overlap itself
-    from cko.crease_pattern import _block_layout
+    from cko.fabrication.crease_pattern import _block_layout
 
     P, _, _ = _block_layout(t, 0, 1, 40.0)
     cells = [shapely.Polygon([P[0, k], P[0, k + 1], P[1, k + 1], P[1, k]]) for k in range(t.n)]

@@ -7,7 +7,7 @@ from scipy.optimize import brentq
 
 from cko import InfeasibleDesignError, SpecError, solve
 from cko.design.nondevelopable import layer_geometry
-from cko.unit import _cell_angles, flat_cell
+from cko.model.unit import _cell_angles, flat_cell
 
 FIG10 = {
     # figure 10 of the paper: m = 6, n = 10, 0 <= z <= 12
@@ -128,7 +128,7 @@ def test_without_an_exact_design_the_least_squares_design_is_returned():
 
 def test_least_squares_design_is_a_local_minimum():
     from cko.design.developable import _rings_from_parameters
-    from cko.surface import TargetSurface
+    from cko.design.surface import TargetSurface
     surf = TargetSurface.from_spec({"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})
     t = solve(dev_spec("steep", {"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})).tessellation
     p = np.concatenate([[t.radii[0], float(t.units.alpha[0] + t.beta[0])], t.h1[:-1]])
@@ -153,7 +153,7 @@ def test_least_squares_design_is_a_local_minimum():
 
 def test_least_squares_solver_recovers_an_exact_design():
     from cko.design.developable import least_squares_developable
-    from cko.surface import TargetSurface
+    from cko.design.surface import TargetSurface
     surf = TargetSurface.from_spec({"radius": "(18 - z)/2", "z": [0, 12]})
     t = least_squares_developable(surf, 10, 6)
     exact = solve(dev_spec("cone", {"radius": "(18 - z)/2", "z": [0, 12]})).tessellation

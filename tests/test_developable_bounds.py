@@ -13,9 +13,9 @@ import pytest
 from cko import SpecError, solve
 from cko.design import developable as D
 from cko.design.nondevelopable import (_solve_nondevelopable, layer_geometry, natural_exponent, scaled_surface)
-from cko.roots import bracketed_root
-from cko.surface import TargetSurface
-from cko.unit import alpha_and_convexity
+from cko.model.roots import bracketed_root
+from cko.design.surface import TargetSurface
+from cko.model.unit import alpha_and_convexity
 
 STEEP = {"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]}     # no exact developable design (test_developable.py)
 CONE = {"radius": "(18 - z)/2", "z": [0, 12]}             # an exact one, which the least squares recovers

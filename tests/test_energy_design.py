@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from cko import InfeasibleDesignError, Units, is_valid_unit, solve, stable_states, zero_energy_states
-from cko.design.energy import solve_energy
+from cko.design.energy_programming import solve_energy
 
 
 def energy_spec(n, targets, name="e"):

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cko import SpecError
-from cko.expr import compile_expression
+from cko.design.expr import compile_expression
 
 
 @pytest.mark.parametrize("text, value", [

@@ -11,8 +11,8 @@ import yaml
 from common import PAPER_DESIGNS
 
 from cko import FabricationError
-from cko.cli import main
-from cko.fabricate import FabricationOptions, fabricate, parse_sheet
+from cko.pipeline.cli import main
+from cko.fabrication.fabricate import FabricationOptions, fabricate, parse_sheet
 
 
 def run(*args):
@@ -121,13 +121,13 @@ def test_missing_or_broken_design_json_exits_2(tmp_path):
 
 
 def test_a_failed_verification_exits_3_and_moves_nothing_into_place(tmp_path, monkeypatch, capsys):
-    import cko.dxf
-    from cko.checks import Check
+    import cko.fabrication.exchange.dxf
+    from cko.design.checks import Check
 
     d = designed(tmp_path, "fig10a")
     before = listing(d)
-    real = cko.dxf.verify_dxf
-    monkeypatch.setattr(cko.dxf, "verify_dxf", lambda *a, **k: real(*a, **k) + [Check("forced failure", False, 1, 0)])
+    real = cko.fabrication.exchange.dxf.verify_dxf
+    monkeypatch.setattr(cko.fabrication.exchange.dxf, "verify_dxf", lambda *a, **k: real(*a, **k) + [Check("forced failure", False, 1, 0)])
     assert main(["fabricate", str(d)]) == 3
     assert "verification failed" in capsys.readouterr().err
     assert listing(d) == before                               # no partial output, no temporary directory

@@ -3,7 +3,7 @@
 Never a "verification failed" (exit 3), never a traceback, never advice that
 does not work: the advised scale, sheet, kerf or vertex margin is fabricated
 and succeeds, and a little beyond it is refused.  Every numeric option goes
-through one validator (:func:`cko.crease_pattern.positive_number`).
+through one validator (:func:`cko.fabrication.crease_pattern.positive_number`).
 """
 
 import json
@@ -23,16 +23,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from untrusted import EXIT_INVALID, Run, assert_refused, run_cko
 
-import cko.dxf
-import cko.solid.options
+import cko.fabrication.exchange.dxf
+import cko.fabrication.solid.options
 from cko import FabricationError, VerificationError
-from cko.cli import main
-from cko.crease_pattern import (MAX_LENGTH_MM, MIN_FEATURE_MM, crease_pattern, positive_number, scale_range,
+from cko.pipeline.cli import main
+from cko.fabrication.crease_pattern import (MAX_LENGTH_MM, MIN_FEATURE_MM, crease_pattern, positive_number, scale_range,
                                 smallest_feature)
-from cko.dxf import DxfOptions, write_dxf
-from cko.fabricate import FabricationOptions, fabricate_design, parse_sheet
-from cko.solid import SolidOptions
-from cko.tessellation import Tessellation
+from cko.fabrication.exchange.dxf import DxfOptions, write_dxf
+from cko.fabrication.fabricate import FabricationOptions, fabricate_design, parse_sheet
+from cko.fabrication.solid import SolidOptions
+from cko.design.tessellation import Tessellation
 
 #: Progress lines of cko fabricate on stderr, before its one-line verdict.
 PROGRESS = re.compile(r"^cko fabricate: (crease pattern|DXF|FOLD|previews|solid)")
@@ -232,7 +232,7 @@ def test_zero_and_bounds_are_options_of_the_validator():
 
 
 def test_every_module_uses_the_one_validator(small):
-    assert cko.dxf.positive_number is positive_number is cko.solid.options.positive_number
+    assert cko.fabrication.exchange.dxf.positive_number is positive_number is cko.fabrication.solid.options.positive_number
     for make, needle in [
         (lambda: crease_pattern(small, scale_mm="10"), "fabrication option 'scale_mm' must be positive, got '10'"),
         (lambda: FabricationOptions(scale_mm="10"), "fabrication option 'scale_mm' must be positive, got '10'"),
@@ -269,7 +269,7 @@ def _no_previews():
     def touch(*args, **kwargs):
         open(args[1], "w").close()
 
-    with mock.patch("cko.preview.plot_pattern", touch), mock.patch("cko.preview.plot_model", touch):
+    with mock.patch("cko.fabrication.preview.plot_pattern", touch), mock.patch("cko.fabrication.preview.plot_model", touch):
         yield
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from cko import InfeasibleDesignError, SpecError, solve, stable_states
 from cko import tolerances as tol
-from cko.design.energy import first_layer_branches
+from cko.design.energy_programming import first_layer_branches
 from test_hard_cases import DIGITS, mp_unit
 
 #: Residual bound of (3.2)-(3.5), (3.6), (3.7), (3.9) re-evaluated at 50

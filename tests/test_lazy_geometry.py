@@ -15,19 +15,19 @@ import pytest
 import shapely
 
 import cko
-import cko.crease_pattern
-import cko.design.energy
-import cko.fabricate
-import cko.fold
-import cko.mesh
-import cko.preview
-import cko.solid.build
-import cko.solid.volume
-import cko.tessellation
-from cko.crease_pattern import crease_pattern
-from cko.fabricate import FabricationOptions, fabricate, fabricate_design
-from cko.fold import fold_document
-from cko.mesh import LazyGeometry
+import cko.fabrication.crease_pattern
+import cko.design.energy_programming
+import cko.fabrication.fabricate
+import cko.fabrication.exchange.fold
+import cko.design.mesh
+import cko.fabrication.preview
+import cko.fabrication.solid.build
+import cko.fabrication.solid.volume
+import cko.design.tessellation
+from cko.fabrication.crease_pattern import crease_pattern
+from cko.fabrication.fabricate import FabricationOptions, fabricate, fabricate_design
+from cko.fabrication.exchange.fold import fold_document
+from cko.design.mesh import LazyGeometry
 
 SURFACE = {"name": "hyp-3x8", "kind": "surface", "n": 8, "layers": 3,
            "surface": {"radius": "3*sqrt(1 + 3*z**2/25)", "z": [-2, 2]}}
@@ -35,15 +35,15 @@ ENERGY = {"name": "bistable-layer", "kind": "energy", "n": 8, "targets": [{"h1":
 
 #: label -> (owner, attribute): the geometry builders.
 BUILDERS = {
-    "vertices": (cko.tessellation.Tessellation, "vertices"),
-    "fold angles": (cko.mesh, "fold_angles"),
-    "facet mesh": (cko.mesh, "facet_mesh"),
-    "crease pattern": (cko.crease_pattern, "crease_pattern"),
-    "flat fans": (cko.crease_pattern, "_block_layout"),
-    "outline unions": (cko.crease_pattern.Piece, "_union_outline"),
-    "solid": (cko.solid.build, "make_solid"),
-    "solid plan": (cko.solid.build, "_plan"),
-    "quadrature groups": (cko.solid.volume, "_part_groups"),
+    "vertices": (cko.design.tessellation.Tessellation, "vertices"),
+    "fold angles": (cko.design.mesh, "fold_angles"),
+    "facet mesh": (cko.design.mesh, "facet_mesh"),
+    "crease pattern": (cko.fabrication.crease_pattern, "crease_pattern"),
+    "flat fans": (cko.fabrication.crease_pattern, "_block_layout"),
+    "outline unions": (cko.fabrication.crease_pattern.Piece, "_union_outline"),
+    "solid": (cko.fabrication.solid.build, "make_solid"),
+    "solid plan": (cko.fabrication.solid.build, "_plan"),
+    "quadrature groups": (cko.fabrication.solid.volume, "_part_groups"),
     "hull": (m3.Manifold, "hull_points"),
     "sphere": (m3.Manifold, "sphere"),
     "boolean": (m3.Manifold, "batch_boolean"),
@@ -107,9 +107,9 @@ def _design_dir(tmp_path, result):
 def test_counter_sees_calls_through_every_module_reference(monkeypatch, surface):
     t = surface.tessellation
     calls = _counting(monkeypatch)
-    cko.mesh.facet_mesh(t)
+    cko.design.mesh.facet_mesh(t)
     crease_pattern(t, scale_mm=5.0)          # the test module's own reference is not wrapped ...
-    cko.crease_pattern.crease_pattern(t, scale_mm=5.0)       # ... the module's is
+    cko.fabrication.crease_pattern.crease_pattern(t, scale_mm=5.0)       # ... the module's is
     m3.Manifold.hull_points(np.eye(4, 3))
     assert calls.count["facet mesh"] == 1
     assert calls.count["crease pattern"] == 1
@@ -131,7 +131,7 @@ def test_surface_solve_builds_no_fabrication_geometry(monkeypatch):
 
 def test_energy_solver_uses_only_the_unit_model(monkeypatch):
     calls = _counting(monkeypatch)
-    chosen, branches = cko.design.energy.solve_energy(ENERGY["n"], ENERGY["targets"])
+    chosen, branches = cko.design.energy_programming.solve_energy(ENERGY["n"], ENERGY["targets"])
     assert branches
     assert sum(calls.count.values()) == 0, dict(calls.count)
 
@@ -172,7 +172,7 @@ def test_fabricate_builds_each_geometry_once(monkeypatch, tmp_path, surface):
 
 def test_outline_built_once_per_piece(monkeypatch, surface):
     calls = _counting(monkeypatch)
-    cp = cko.crease_pattern.crease_pattern(surface.tessellation, scale_mm=5.0)
+    cp = cko.fabrication.crease_pattern.crease_pattern(surface.tessellation, scale_mm=5.0)
     # nesting, the checks, the DXF and the preview all ask for the outline
     for p in cp.pieces:
         p.outline(), p.outline().bounds
@@ -198,7 +198,7 @@ def test_fold_file_reuses_the_pattern_and_the_shared_vertices(monkeypatch, surfa
     calls = _counting(monkeypatch)
     doc = fold_document(cp, t, geometry=geometry)
     assert sum(calls.count.values()) == 0, dict(calls.count)     # no layout, no new 3D vertices
-    assert cko.fold.fold_isometry(doc).passed
+    assert cko.fabrication.exchange.fold.fold_isometry(doc).passed
 
 
 def test_previews_use_only_what_they_are_given(monkeypatch, tmp_path, surface):
@@ -207,8 +207,8 @@ def test_previews_use_only_what_they_are_given(monkeypatch, tmp_path, surface):
     geometry = LazyGeometry(t)
     geometry.facet_mesh(1), geometry.facet_mesh(2)
     calls = _counting(monkeypatch)
-    cko.preview.plot_pattern(cp, tmp_path / "p.png")
-    cko.preview.plot_model(t, tmp_path / "m.png", scale_mm=5.0, geometry=geometry)
+    cko.fabrication.preview.plot_pattern(cp, tmp_path / "p.png")
+    cko.fabrication.preview.plot_model(t, tmp_path / "m.png", scale_mm=5.0, geometry=geometry)
     assert sum(calls.count.values()) == 0, dict(calls.count)
 
 
@@ -230,7 +230,7 @@ def test_lazy_geometry_is_shared_and_read_only(monkeypatch, surface):
     assert calls.count["vertices"] == 1 and calls.count["fold angles"] == 1 and calls.count["facet mesh"] == 1
     with pytest.raises(ValueError):
         g.vertices(1)[0, 0, 0] = 1.0
-    plain = cko.mesh.facet_mesh(t, 1)
+    plain = cko.design.mesh.facet_mesh(t, 1)
     assert np.array_equal(plain.vertices, mesh.vertices)
     assert np.array_equal(plain.fold_angle, mesh.fold_angle, equal_nan=True)
 
@@ -250,10 +250,10 @@ def test_cached_outline_moves_with_its_piece(surface):
 
 
 def test_volume_lower_bound_trims_only_what_reaches_past_the_ends(surface):
-    from cko.solid import SolidOptions
-    from cko.solid.build import _parts, _plan, _trim, _volume_lower_bound
+    from cko.fabrication.solid import SolidOptions
+    from cko.fabrication.solid.build import _parts, _plan, _trim, _volume_lower_bound
 
-    mesh = cko.mesh.facet_mesh(surface.tessellation)
+    mesh = cko.design.mesh.facet_mesh(surface.tessellation)
     for mode in ("shell", "hinged"):
         plan = _plan(mesh, 5.0, SolidOptions(mode=mode))
         parts = _parts(plan, mesh, 5.0)

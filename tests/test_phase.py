@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cko import Units, analyze_unit, barrier_map, phase_diagram
-from cko.classify import PHASES
+from cko.model.classify import PHASES
 
 
 def test_phase_diagram_regions_and_consistency_with_single_units():

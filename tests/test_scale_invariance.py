@@ -25,15 +25,15 @@ from common import PAPER_DESIGNS
 from untrusted import assert_refused, run_cko
 
 from cko import analyze_unit
-from cko.checks import design_checks, energy_targets_met
-from cko.classify import case_code
+from cko.design.checks import design_checks, energy_targets_met
+from cko.model.classify import case_code
 from cko.design import solve
 from cko.errors import InfeasibleDesignError, InvalidUnitError, SpecError
-from cko.spec import schema
-from cko.states import stable_states
-from cko.tessellation import Tessellation
+from cko.design.spec import schema
+from cko.model.states import stable_states
+from cko.design.tessellation import Tessellation
 from cko.tolerances import LENGTH_MAX, LENGTH_MIN
-from cko.unit import Units, is_valid_unit, n_max
+from cko.model.unit import Units, is_valid_unit, n_max
 
 #: The paper's units: figure 5 (bistable, case 2), figure 3 (c = 4 bistable; c = sqrt(7) flat-foldable),
 #: and units with one zero-energy state, a prestressed state, a folded-flat state, an isosceles trapezoid.

@@ -1,4 +1,4 @@
-"""3D-printable solids (cko.solid): closed manifolds of the expected genus, size and volume; files; options.
+"""3D-printable solids (cko.fabrication.solid): closed manifolds of the expected genus, size and volume; files; options.
 
 Every property is measured here independently of ``Solid.checks`` (a fresh
 trimesh of the manifold's mesh, genus from the mesh's own counts, bounding
@@ -17,25 +17,24 @@ import trimesh
 from scipy.spatial import ConvexHull
 
 import cko
-import cko.solid.files
+import cko.fabrication.exchange.stl
 from common import PAPER_DESIGNS, random_tessellation
 from cko import tolerances as tol
 from cko.errors import FabricationError, VerificationError
-from cko.mesh import facet_mesh
-from cko.solid import (
+from cko.design.mesh import facet_mesh
+from cko.fabrication.solid import (
     PANEL_OVERHANG,
     SOLID_MODES,
     Solid,
     SolidOptions,
-    can_write_3mf,
     make_solid,
     resolve_options,
     solid_checks,
     solid_parts,
-    write_solid,
 )
-from cko.solid.truss import _bar_frames, _truss_flat, _truss_stars
-from cko.solid.volume import _hulls_of, _prismatoids, _union_volume_quadrature
+from cko.fabrication.exchange.stl import can_write_3mf, write_solid
+from cko.fabrication.solid.truss import _bar_frames, _truss_flat, _truss_stars
+from cko.fabrication.solid.volume import _hulls_of, _prismatoids, _union_volume_quadrature
 
 PAPER = {
     # name: (spec, scale in mm per design unit)
@@ -472,7 +471,7 @@ def test_write_solid_never_leaves_a_bad_file_under_the_final_name(tmp_path, monk
     assert os.listdir(tmp_path) == ["model.stl"]
     assert (tmp_path / "model.stl").read_bytes() == b"previous"
     # a file that fails its re-read check is removed, the previous file stays
-    real = cko.solid.files._verify_file
+    real = cko.fabrication.exchange.stl._verify_file
 
     def truncating(path, *args):
         with open(path, "r+b") as f:
@@ -481,7 +480,7 @@ def test_write_solid_never_leaves_a_bad_file_under_the_final_name(tmp_path, monk
             f.write(np.uint32(len(solid.mesh.faces) - 1).tobytes())
         return real(path, *args)
 
-    monkeypatch.setattr(cko.solid.files, "_verify_file", truncating)
+    monkeypatch.setattr(cko.fabrication.exchange.stl, "_verify_file", truncating)
     with pytest.raises(VerificationError, match="failed verification: .*triangles instead of"):
         write_solid(solid, tmp_path)
     assert os.listdir(tmp_path) == ["model.stl"]              # no temporary file left behind

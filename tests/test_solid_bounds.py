@@ -1,6 +1,6 @@
 """The panel thickness that fits a shell or hinged solid: refused above its limit, built and verified below it.
 
-The limit (:func:`cko.solid.build._touching_thickness`,
+The limit (:func:`cko.fabrication.solid.build._touching_thickness`,
 :data:`cko.tolerances.SOLID_THICKNESS_CLEARANCE_FRACTION`) is read from the
 refusal's own advice, then every thickness up to it is fabricated and must
 pass its verification, and a little more is refused (a FabricationError, exit
@@ -18,10 +18,10 @@ from common import PAPER_DESIGNS, random_tessellation
 import cko
 from cko import tolerances as tol
 from cko.errors import FabricationError
-from cko.mesh import facet_mesh
-from cko.solid import SolidOptions, make_solid, resolve_options
-from cko.solid.build import _prism_contact
-from cko.solid.facets import _facets
+from cko.design.mesh import facet_mesh
+from cko.fabrication.solid import SolidOptions, make_solid, resolve_options
+from cko.fabrication.solid.build import _prism_contact
+from cko.fabrication.solid.facets import _facets
 
 SMALL = {"name": "small", "kind": "energy", "n": 6,
          "targets": [{"h1": 0.6, "h2": 0.0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0.0, "barrier": 5e-4}]}
@@ -169,7 +169,7 @@ def test_the_prism_contact_is_exact():
 def test_the_limit_is_a_fraction_of_the_touching_thickness_and_scales_with_the_design():
     mesh = mesh_of("small")
     fc = _facets(mesh, 40.0)
-    from cko.solid.build import _touching_thickness
+    from cko.fabrication.solid.build import _touching_thickness
 
     touch, what = _touching_thickness(fc.normal, mesh.vertices * 40.0, mesh.faces, mesh.edges, fc.P, 1e9)
     assert "share no vertex" in what

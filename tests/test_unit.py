@@ -76,7 +76,7 @@ def test_closed_form_alpha_equals_the_vertex_construction():
     rng = np.random.default_rng(5)
     a, c = rng.uniform(0.2, 3, 20000), rng.uniform(0.2, 3, 20000)
     beta = rng.uniform(0.01, np.pi - 0.01, 20000)
-    from cko.unit import alpha_and_convexity
+    from cko.model.unit import alpha_and_convexity
     alpha, convex = alpha_and_convexity(a, 1.0, c, beta)
     valid = is_valid_unit(6, a, 1.0, c, beta)
     assert np.array_equal(convex, valid)

@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cko.cli import main
+from cko.pipeline.cli import main
 from untrusted import assert_unchanged, run_cko, snapshot
 
 DOCUMENTED = {0, 2, 3, 4}

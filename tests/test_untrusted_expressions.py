@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 from untrusted import EXIT_INVALID, assert_no_partial, assert_refused, run_cko
 
 from cko import SpecError
-from cko.expr import FUNCTIONS, MAX_DEPTH, MAX_NODES, compile_expression
-from cko.surface import TargetSurface
+from cko.design.expr import FUNCTIONS, MAX_DEPTH, MAX_NODES, compile_expression
+from cko.design.surface import TargetSurface
 
 MARKER = "SECRET-7f3a"
 

@@ -21,9 +21,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cko.cli import main
+from cko.pipeline.cli import main
 from cko.errors import BusyError, CkoError, FabricationError, VerificationError
-from cko.fabricate import fabricate, is_output_name
+from cko.fabrication.fabricate import fabricate, is_output_name
 from cko.files import LOCK_NAME, directory_lock, remove_stale_temporaries
 from untrusted import (EXIT_CHECK_FAILED, EXIT_INVALID, MEMORY_LIMIT_MB, TEMPORARY, TIME_LIMIT_S, _limits,
                        assert_no_partial, assert_refused, run_cko, snapshot, assert_unchanged)
@@ -171,13 +171,13 @@ def test_a_failed_crease_pattern_check_exits_3_with_nothing_moved(templates, tre
 
 
 def test_every_failed_check_blocks_the_move(templates, tree, monkeypatch):
-    import cko.fabricate
-    from cko.checks import Check
+    import cko.fabrication.fabricate
+    from cko.design.checks import Check
 
     d = _copy(templates, "a", tree / "d")
     before = snapshot(tree)
-    real = cko.fabricate.write_fold
-    monkeypatch.setattr(cko.fabricate, "write_fold",                       # the last check of a run fails
+    real = cko.fabrication.fabricate.write_fold
+    monkeypatch.setattr(cko.fabrication.fabricate, "write_fold",                       # the last check of a run fails
                         lambda *a, **k: (real(*a, **k), Check("forced FOLD failure", False, 1, 0))[1])
     with pytest.raises(VerificationError, match="forced FOLD failure.*nothing moved into place") as exc:
         fabricate(d, solid="none")
@@ -278,13 +278,13 @@ def test_a_killed_run_leaves_only_temporaries_the_next_run_removes(templates, tr
 
 # ---------------------------------------------------------------------- 5. design.json checked before use
 def _schema_n_max():
-    from cko.spec import schema
+    from cko.design.spec import schema
 
     return int(schema()["properties"]["n"]["maximum"])
 
 
 def _many_cells(doc):
-    from cko.design_record import max_fabrication_cells
+    from cko.design.record import max_fabrication_cells
 
     n = _schema_n_max()
     m = max_fabrication_cells() // n + 1
@@ -334,13 +334,13 @@ def test_an_inconsistent_design_json_is_refused_naming_the_field(templates, tree
 
 
 def test_the_range_of_n_is_the_schema_s(templates, tree, monkeypatch):
-    import cko.design_record
+    import cko.design.record
 
     d = _copy(templates, "a", tree / "d")
-    real = cko.design_record._schema()
+    real = cko.design.record._schema()
     lowered = json.loads(json.dumps(real))
     lowered["properties"]["n"]["maximum"] = 5
-    monkeypatch.setattr(cko.design_record, "_schema", lambda: lowered)
+    monkeypatch.setattr(cko.design.record, "_schema", lambda: lowered)
     with pytest.raises(FabricationError, match=r"field 'n': 6 is outside 3 <= n <= 5"):
         fabricate(d)
 
@@ -358,7 +358,7 @@ def test_a_check_measured_as_infinity_by_an_earlier_cko_is_read_as_null(template
 def test_the_batch_entry_keeps_one_true_record(templates, tree):
     import threading
 
-    from cko.batch import fabricate_entry
+    from cko.pipeline.batch import fabricate_entry
 
     d = _copy(templates, "a", tree / "d")
     ok = fabricate_entry(d, solid="none")

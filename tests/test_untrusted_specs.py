@@ -4,7 +4,7 @@ Every refusal through ``cko design SPEC --out DIR`` runs in a subprocess
 bounded in time and memory (:mod:`untrusted`) and must end with exit code 2,
 one line ``cko design: error: ...`` on stderr, no ``design.json`` and nothing
 changed outside the output directory.  Catalogs are checked through the API
-(:mod:`cko.catalog`) and through ``snakemake -n`` in a temporary copy of the
+(:mod:`cko.pipeline.catalog`) and through ``snakemake -n`` in a temporary copy of the
 workflow, which loads them with the same library function.  Validation is
 fuzzed in-process with hypothesis.
 """
@@ -28,9 +28,9 @@ from hypothesis import strategies as st
 from untrusted import EXIT_INVALID, assert_refused, assert_unchanged, run_cko, snapshot
 
 from cko import SpecError, solve
-from cko.catalog import RESERVED, catalog_specs, load_catalogs
+from cko.pipeline.catalog import RESERVED, catalog_specs, load_catalogs
 from cko.inputs import LIMITS, MAX_DEPTH
-from cko.spec import NAME_MAX, NAME_RE, load_spec, schema, validate_spec
+from cko.design.spec import NAME_MAX, NAME_RE, load_spec, schema, validate_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -273,7 +273,7 @@ def test_malformed_catalogs_are_refused_in_one_line_by_the_library(data, needle)
 
 
 def test_the_workflow_loads_catalogs_with_the_library(tmp_path, monkeypatch):
-    """``snakemake -n`` refuses what cko.catalog refuses, with its one-line message, in bounded time."""
+    """``snakemake -n`` refuses what cko.pipeline.catalog refuses, with its one-line message, in bounded time."""
     d = copy_workflow(tmp_path)
     assert "load_catalogs" in (d / "workflow/rules/common.smk").read_text()
     monkeypatch.chdir(d)

@@ -35,7 +35,7 @@ MEMORY_LIMIT_MB = 3072
 #: and a few imports (~2 s here); a bomb that is not refused takes minutes.
 TIME_LIMIT_S = 60
 
-#: Exit codes of the CLI (cko.cli).
+#: Exit codes of the CLI (cko.pipeline.cli).
 EXIT_INVALID, EXIT_CHECK_FAILED, EXIT_INFEASIBLE = 2, 3, 4
 
 

@@ -57,8 +57,8 @@ def _mp():
 
 def _phi1_near_one(om):
     """Unit n = 6, b = 2, c = 5, beta = 1.5; a chosen so that 1 - lambda ~ om."""
-    from ..states import zero_energy_twists
-    from ..unit import Units
+    from ..model.states import zero_energy_twists
+    from ..model.unit import Units
 
     mp = _mp()
     n, b, c, beta = 6, 2.0, 5.0, 1.5
@@ -75,8 +75,8 @@ def _phi1_near_one(om):
 
 def _phi1_near_sin_pi_n(t):
     """Unit n = 6, a = b = c = 1, beta = pi/2 + t: lambda - sin(pi/n) = 2 sin(t) sin(pi/n)."""
-    from ..states import zero_energy_twists
-    from ..unit import Units
+    from ..model.states import zero_energy_twists
+    from ..model.unit import Units
 
     mp = _mp()
     n, a, b, c = 6, 1.0, 1.0, 1.0
@@ -94,8 +94,8 @@ def _phi1_near_sin_pi_n(t):
 
 def _h1sq_short_crease(ratio):
     """Unit n = 6, a = b = 1 (R = r = 1), beta = 2, c = ratio * R: h_1 ~ 0.88 c."""
-    from ..states import zero_energy_states
-    from ..unit import Units
+    from ..model.states import zero_energy_states
+    from ..model.unit import Units
 
     mp = _mp()
     n, a, b, beta = 6, 1.0, 1.0, 2.0
@@ -135,7 +135,7 @@ def _one_minus_lam_thin_layer(x):
 
 def _valley_slender(beta):
     """Cell b = c = 1, angle beta: d = 2 sin(beta / 2)."""
-    from ..unit import valley_length
+    from ..model.unit import valley_length
 
     mp = _mp()
     b = c = 1.0
@@ -152,7 +152,7 @@ def _alpha_slender(beta):
 
     Both ``acos`` of (3.10) go to +-1 and the triangle A1 B2 A2 goes flat.
     """
-    from ..unit import alpha_and_convexity
+    from ..model.unit import alpha_and_convexity
 
     mp = _mp()
     a, b, c = 2.0, 2.0, 1.0
@@ -177,20 +177,20 @@ FORMS = [
      "relative error of phi_1 against the 50-digit asin(lambda) - pi/n", True,
      "asin(lambda) - pi/n, lambda rounded first",
      "phi0 - atan2(sqrt((1 - lambda)(1 + lambda)), lambda), 1 - lambda formed from a, b, c, beta",
-     "cko.states.zero_energy_twists, Units.one_minus_lam"),
+     "cko.model.states.zero_energy_twists, Units.one_minus_lam"),
     ("phi1-lambda-sin", "phi_1 as lambda -> sin(pi/n) (isosceles trapezoid, remark 2.1)", _phi1_near_sin_pi_n,
      [10.0 ** -k for k in range(2, 16)], "lambda / sin(pi/n) - 1",
      "relative error of phi_1 against the 50-digit asin(lambda) - pi/n", True,
      "asin(lambda) - pi/n",
      "atan2((lambda - s)(lambda + s) / (lambda cos + s kappa), kappa cos + lambda s), s = sin(pi/n), "
      "lambda - s = (b - a - 2 c cos beta) s / a formed from the inputs",
-     "cko.states.zero_energy_twists, Units.lam_minus_sin_pn"),
+     "cko.model.states.zero_energy_twists, Units.lam_minus_sin_pn"),
     ("h1sq-short-crease", "h_1^2 for a short crease on wide rings (c / R -> 0)", _h1sq_short_crease,
      [10.0 ** -k for k in range(1, 8)], "c / R",
      "relative error of h_1^2 against the 50-digit (2.16)", True,
      "c^2 - r^2 - R^2 + 2 r R cos(asin(lambda) - pi/n)",
      "(c - |R - r|)(c + |R - r|) - 4 r R sin^2(phi_1 / 2), phi_1 as in the previous row",
-     "cko.states.zero_energy_states"),
+     "cko.model.states.zero_energy_states"),
     ("one-minus-lambda-thin", "1 - lambda of a thin designed layer (x = (h1^2 - h2^2) / (4 R R' cos(pi/n)) -> 0)",
      _one_minus_lam_thin_layer, [10.0 ** -k for k in range(1, 11)], "x",
      "relative error of 1 - lambda against the 50-digit 1 - sqrt(1 - x^2)", True,
@@ -202,14 +202,14 @@ FORMS = [
      "relative error of d against the 50-digit (2.1)", True,
      "sqrt(b^2 + c^2 - 2 b c cos beta)",
      "sqrt((b - c)^2 + 4 b c sin^2(beta / 2))",
-     "cko.unit.valley_length"),
+     "cko.model.unit.valley_length"),
     ("alpha-slender", "alpha of (3.10) for a slender cell (beta -> 0: acos near 1)", _alpha_slender,
      [10.0 ** -k for k in range(1, 13)], "beta (rad)",
      "absolute error of alpha (rad) against the 50-digit (3.10)", False,
      "acos((b^2 + d^2 - c^2) / (2 b d)) + acos((c^2 + d^2 - a^2) / (2 c d))",
      "atan2(c sin beta, b - c cos beta) + atan2(4 area(A1 B2 A2), c^2 + d^2 - a^2), 16 area^2 = "
      "((a + b)(a - b + 2 c) - 4 b c sin^2(beta/2)) ((b - a)(b + a - 2 c) + 4 b c sin^2(beta/2))",
-     "cko.unit.alpha_and_convexity"),
+     "cko.model.unit.alpha_and_convexity"),
 ]
 
 

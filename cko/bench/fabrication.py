@@ -17,13 +17,13 @@ import tempfile
 
 import numpy as np
 
-from ..crease_pattern import crease_pattern
+from ..fabrication.crease_pattern import crease_pattern
 from ..design import solve
-from ..dxf import DxfOptions, write_dxf
+from ..fabrication.exchange.dxf import DxfOptions, write_dxf
 from ..errors import FabricationError
-from ..fabricate import FabricationOptions, fabricate_design
-from ..fold import fold_document, write_fold
-from ..mesh import facet_mesh
+from ..fabrication.fabricate import FabricationOptions, fabricate_design
+from ..fabrication.exchange.fold import fold_document, write_fold
+from ..design.mesh import facet_mesh
 from .plots import loglog_plot
 from .problems import FIG8A, FIG10A, surface_spec
 from .records import Record, Section, median_time
@@ -46,7 +46,7 @@ def _spec(m, n, developable):
 
 def _scale(t, solids):
     """The smallest scale (mm per unit) of :data:`SCALES_MM` at which every solid mode fits."""
-    from ..solid import SolidOptions, resolve_options
+    from ..fabrication.solid import SolidOptions, resolve_options
 
     if not solids:
         return SCALES_MM[0]
@@ -67,8 +67,8 @@ def _passed(checks):
 
 
 def _size(m, n, developable, repeat, out):
-    from ..preview import plot_model, plot_pattern
-    from ..solid import SolidOptions, make_solid
+    from ..fabrication.preview import plot_model, plot_pattern
+    from ..fabrication.solid import SolidOptions, make_solid
 
     t = solve(_spec(m, n, developable)).tessellation
     solids = () if developable else ("shell", "hinged", "truss")

@@ -5,7 +5,7 @@
     cko design f8a-20x40.yaml --out DIR && cko fabricate DIR --scale-mm 40
 
 (``cko.solve``, ``design.json`` written as ``cko design`` writes it, then
-:func:`cko.fabricate.fabricate` with the default options: line creases, shell
+:func:`cko.fabrication.fabricate.fabricate` with the default options: line creases, shell
 solid) on the figure 8(a) hyperboloid with 20 layers of 40 cells, twice:
 once plain, for the stage times, and once under :mod:`cProfile`, for the
 functions.  During both runs the stage functions are timed (exclusive time:
@@ -66,44 +66,44 @@ def _arg(args, kwargs, i, name, default):
 #: Geometry builders counted: (module or class path, attribute, label of a call).
 #: ``label`` is a string or a function of the call's ``(args, kwargs)``.
 BUILDERS = [
-    ("cko.tessellation:Tessellation", "vertices",
+    ("cko.design.tessellation:Tessellation", "vertices",
      lambda a, k: f"3D vertices ({_state_name(_arg(a, k, 1, 'states', 1))})"),
-    ("cko.mesh", "fold_angles", "fold angles"),
-    ("cko.mesh", "facet_mesh", lambda a, k: f"facet mesh ({_state_name(_arg(a, k, 1, 'states', 1))})"),
-    ("cko.crease_pattern", "crease_pattern", "crease pattern"),
-    ("cko.crease_pattern", "_block_layout", "flat fans"),
-    ("cko.crease_pattern:Piece", "_union_outline", "outline unions"),
-    ("cko.solid.build", "_plan", "solid plan"),
-    ("cko.solid.volume", "_part_groups", "quadrature groups"),
+    ("cko.design.mesh", "fold_angles", "fold angles"),
+    ("cko.design.mesh", "facet_mesh", lambda a, k: f"facet mesh ({_state_name(_arg(a, k, 1, 'states', 1))})"),
+    ("cko.fabrication.crease_pattern", "crease_pattern", "crease pattern"),
+    ("cko.fabrication.crease_pattern", "_block_layout", "flat fans"),
+    ("cko.fabrication.crease_pattern:Piece", "_union_outline", "outline unions"),
+    ("cko.fabrication.solid.build", "_plan", "solid plan"),
+    ("cko.fabrication.solid.volume", "_part_groups", "quadrature groups"),
     ("manifold3d:Manifold", "hull_points", "manifold3d objects"),
     ("manifold3d:Manifold", "sphere", "manifold3d objects"),
     ("manifold3d:Manifold", "batch_boolean", "manifold3d objects"),
     ("manifold3d", "Mesh64", "manifold3d objects"),
-    ("cko.solid.build", "make_solid", "solid"),
+    ("cko.fabrication.solid.build", "make_solid", "solid"),
 ]
 
 #: Timed stages: (module or class path, attribute, stage label, output or None to inherit the caller's).
 STAGES = [
-    ("cko.checks", "design_checks", "checks", None),
-    ("cko.checks", "surface_checks", "checks", None),
-    ("cko.checks", "energy_targets_met", "checks", None),
-    ("cko.fabricate", "fabricate", "design.json read + update (fabricate)", "design.json (fabrication record)"),
-    ("cko.fabricate", "fabricate_design", "fabricate: setup, moving files", "design.json (fabrication record)"),
-    ("cko.crease_pattern", "crease_pattern", "crease pattern", "crease pattern (shared)"),
-    ("cko.dxf", "write_dxf", "DXF write", "crease_pattern.dxf"),
-    ("cko.dxf", "verify_dxf", "DXF verify (re-read)", "crease_pattern.dxf"),
-    ("cko.fold", "fold_document", "FOLD (document, write, re-read)", "pattern.fold"),
-    ("cko.fold", "write_fold", "FOLD (document, write, re-read)", "pattern.fold"),
-    ("cko.preview", "plot_pattern", "previews: pattern.png", "pattern.png"),
-    ("cko.preview", "plot_model", "previews: model.png (drawing)", "model.png"),
-    ("cko.mesh", "facet_mesh", "facet mesh", None),
-    ("cko.solid.build", "_plan", "solid plan (facets, joints, corner cuts)", None),
-    ("cko.solid.build", "_parts", "solid parts (convex hulls)", None),
-    ("cko.solid.manifolds", "_union", "solid booleans (union, end cut)", None),
-    ("cko.solid.manifolds", "_trim", "solid booleans (union, end cut)", None),
-    ("cko.solid.truss", "_truss_manifold", "solid booleans (union, end cut)", None),
-    ("cko.solid.verify", "_checks", "solid verification", None),
-    ("cko.solid.files", "write_solid", "STL/3MF write + re-read", None),
+    ("cko.design.checks", "design_checks", "checks", None),
+    ("cko.design.checks", "surface_checks", "checks", None),
+    ("cko.design.checks", "energy_targets_met", "checks", None),
+    ("cko.fabrication.fabricate", "fabricate", "design.json read + update (fabricate)", "design.json (fabrication record)"),
+    ("cko.fabrication.fabricate", "fabricate_design", "fabricate: setup, moving files", "design.json (fabrication record)"),
+    ("cko.fabrication.crease_pattern", "crease_pattern", "crease pattern", "crease pattern (shared)"),
+    ("cko.fabrication.exchange.dxf", "write_dxf", "DXF write", "crease_pattern.dxf"),
+    ("cko.fabrication.exchange.dxf", "verify_dxf", "DXF verify (re-read)", "crease_pattern.dxf"),
+    ("cko.fabrication.exchange.fold", "fold_document", "FOLD (document, write, re-read)", "pattern.fold"),
+    ("cko.fabrication.exchange.fold", "write_fold", "FOLD (document, write, re-read)", "pattern.fold"),
+    ("cko.fabrication.preview", "plot_pattern", "previews: pattern.png", "pattern.png"),
+    ("cko.fabrication.preview", "plot_model", "previews: model.png (drawing)", "model.png"),
+    ("cko.design.mesh", "facet_mesh", "facet mesh", None),
+    ("cko.fabrication.solid.build", "_plan", "solid plan (facets, joints, corner cuts)", None),
+    ("cko.fabrication.solid.build", "_parts", "solid parts (convex hulls)", None),
+    ("cko.fabrication.solid.manifolds", "_union", "solid booleans (union, end cut)", None),
+    ("cko.fabrication.solid.manifolds", "_trim", "solid booleans (union, end cut)", None),
+    ("cko.fabrication.solid.truss", "_truss_manifold", "solid booleans (union, end cut)", None),
+    ("cko.fabrication.solid.verify", "_checks", "solid verification", None),
+    ("cko.fabrication.exchange.stl", "write_solid", "STL/3MF write + re-read", None),
 ]
 
 #: Sections of ``fabricate_design`` by its progress messages: (prefix, label of its own time, output).
@@ -246,9 +246,9 @@ def instrumented():
     replaced (modules import functions by name), class attributes on their
     class; everything is restored on exit.
     """
-    import cko.fabricate  # noqa: F401  (load every module whose functions are wrapped)
-    import cko.preview  # noqa: F401
-    import cko.solid  # noqa: F401
+    import cko.fabrication.fabricate  # noqa: F401  (load every module whose functions are wrapped)
+    import cko.fabrication.preview  # noqa: F401
+    import cko.fabrication.solid  # noqa: F401
 
     inst = GeometryInstrument()
     specs = defaultdict(dict)                 # (path, attr) -> {"count": ..., "stage": ...}
@@ -286,18 +286,18 @@ def instrumented():
 
 def _import_libraries():
     t0 = time.perf_counter()
-    import cko.dxf  # noqa: F401
-    import cko.fabricate  # noqa: F401
-    import cko.fold  # noqa: F401
-    import cko.preview  # noqa: F401
-    import cko.solid  # noqa: F401
+    import cko.fabrication.exchange.dxf  # noqa: F401
+    import cko.fabrication.fabricate  # noqa: F401
+    import cko.fabrication.exchange.fold  # noqa: F401
+    import cko.fabrication.preview  # noqa: F401
+    import cko.fabrication.solid  # noqa: F401
     return time.perf_counter() - t0
 
 
 def _run(case, work, inst):
     """``cko design`` + ``cko fabricate`` of ``case`` in ``work``; returns the wall time (s)."""
     import cko
-    from cko.fabricate import fabricate
+    from cko.fabrication.fabricate import fabricate
     from cko.files import atomic_path
 
     t0 = time.perf_counter()
@@ -458,7 +458,7 @@ def profile_section(out_dir: str, quick: bool = False, progress=None) -> Section
     md.append(f"Profiled size: **{where}** layers x cells (figure 8(a) hyperboloid, non-developable), "
               f"fabricated at {case['scale_mm']:g} mm per unit with the default options (line creases, shell "
               f"solid) on a {sheet} sheet: `cko.solve(spec)`, `design.json` written as `cko design` writes it, "
-              f"then `cko.fabricate.fabricate(dir, scale_mm={case['scale_mm']:g})`. Files made: "
+              f"then `cko.fabrication.fabricate.fabricate(dir, scale_mm={case['scale_mm']:g})`. Files made: "
               f"{', '.join(files)}. "
               + ("Every check passed." if not failed else f"Failed checks: {'; '.join(failed)}."))
     md.append("")

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..design import solve
 from ..errors import CkoError
-from ..surface import TargetSurface
+from ..design.surface import TargetSurface
 from .plots import figure, save
 from .problems import FIG8A, surface_spec
 from .records import Record, Section, median_time

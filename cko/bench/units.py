@@ -26,13 +26,13 @@ import os
 
 import numpy as np
 
-from ..analysis import analyze_unit
-from ..phase import phase_diagram
-from ..states import stable_states
-from ..unit import is_valid_unit
-from ..energy import energy_bar, energy_gradient, energy_hessian
-from ..landscape import energy_surface, grid_local_minima, tension_paths
-from ..unit import Units
+from ..model.analysis import analyze_unit
+from ..model.phase import phase_diagram
+from ..model.states import stable_states
+from ..model.unit import is_valid_unit
+from ..model.energy import energy_bar, energy_gradient, energy_hessian
+from ..model.landscape import energy_surface, grid_local_minima, tension_paths
+from ..model.unit import Units
 from .records import Record, Section, median_time
 from .plots import loglog_plot
 

@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..energy import energy_bar
-from ..tessellation import Tessellation
-from ..unit import Units, alpha_and_convexity
+from ..model.energy import energy_bar
+from .tessellation import Tessellation
+from ..model.unit import Units, alpha_and_convexity
 from .nondevelopable import solve_nondevelopable
 
 __all__ = ["baseline_nondevelopable", "baseline_developable", "baseline_energy"]

@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InfeasibleDesignError
-from ..roots import bracketed_root
-from ..unit import alpha_and_convexity
+from ..model.roots import bracketed_root
+from ..model.unit import alpha_and_convexity
 from .nondevelopable import (_solve_nondevelopable, check_tessellation_layers, layer_geometry, natural_exponent,
                              scale_tessellation, scaled_surface, tessellation_from_rings)
 
@@ -54,7 +54,7 @@ def angle_sum(n, surface, z0, R0, h):
 def _layer_angle_sum(n, R0, R1, h):
     """``alpha + beta`` (rad) of the layer with rings ``R0``, ``R1`` and height ``h`` (h2 = 0), NaN where
     it has no convex cell or a negative twist: :func:`~cko.design.nondevelopable.layer_geometry` and
-    :func:`~cko.unit.alpha_and_convexity`.  Arrays of one shape."""
+    :func:`~cko.model.unit.alpha_and_convexity`.  Arrays of one shape."""
     s = np.sin(np.pi / n)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         g = layer_geometry(n, R0, R1, h, 0.0)
@@ -263,7 +263,7 @@ def _top_radii(n, R0, h, S, reach=0.0):
 
     The sign change of ``alpha + beta - S`` closest to ``R0`` (in ``log R``)
     on a log-spaced scan of the top radius over ``(0.02, 50) R0``
-    (:data:`R_SCAN` points), polished by :func:`~cko.roots.bracketed_root`
+    (:data:`R_SCAN` points), polished by :func:`~cko.model.roots.bracketed_root`
     (all rows in one call); NaN if there is none.  Only the grid points
     within :data:`R_WINDOW` cells plus ``reach`` (a log ratio the caller
     expects, e.g. the previous layer's) of ``R0`` are scanned first; rows

@@ -27,8 +27,8 @@ import numpy as np
 
 from .. import tolerances as tol
 from ..errors import InfeasibleDesignError, SpecError
-from ..tessellation import Tessellation
-from ..unit import is_valid_unit, length_exponent
+from .tessellation import Tessellation
+from ..model.unit import is_valid_unit, length_exponent
 
 __all__ = ["solve_nondevelopable", "layer_geometry", "tessellation_from_rings", "feasibility",
            "check_tessellation_layers", "natural_exponent", "scaled_surface", "scale_tessellation",
@@ -56,7 +56,7 @@ def scaled_surface(surface, e):
     """``surface`` in the length unit ``2**e``: ``z -> z / 2**e``, ``R -> R / 2**e`` (exact); itself for ``e = 0``."""
     if e == 0:
         return surface
-    from ..surface import TargetSurface
+    from .surface import TargetSurface
 
     def radius(z):
         return np.ldexp(surface.radius(np.ldexp(np.asarray(z, float), e)), -e)

@@ -12,14 +12,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import design_checks, energy_targets_met, surface_checks
+from .checks import design_checks, energy_targets_met, surface_checks
 from ..errors import CkoError, SpecError
-from ..spec import load_spec
-from ..surface import TargetSurface
-from ..tessellation import Tessellation
+from .spec import load_spec
+from .surface import TargetSurface
+from .tessellation import Tessellation
 from .baseline import baseline_developable, baseline_energy, baseline_nondevelopable
 from .developable import solve_developable
-from .energy import solve_energy
+from .energy_programming import solve_energy
 from .nondevelopable import natural_exponent, scale_tessellation, scaled_surface, solve_nondevelopable
 
 __all__ = ["DesignResult", "solve", "BASELINE_MAX_LAYERS"]
@@ -47,8 +47,8 @@ class DesignResult:
 
     def compression_path(self):
         """The tessellation under quasi-static axial compression (figure 12):
-        see :func:`cko.compression.compression_path`."""
-        from ..compression import compression_path
+        see :func:`cko.design.compression.compression_path`."""
+        from .compression import compression_path
         return compression_path(self.tessellation)
 
     def to_dict(self):

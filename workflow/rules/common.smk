@@ -4,7 +4,7 @@ import re
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
-from cko.catalog import load_catalogs
+from cko.pipeline.catalog import load_catalogs
 from cko.errors import SpecError
 
 
@@ -17,7 +17,7 @@ def catalog_paths():
 
 
 def load_entries():
-    """Every catalog entry, name -> spec: cko.catalog.load_catalogs, the loader `cko` itself uses.
+    """Every catalog entry, name -> spec: cko.pipeline.catalog.load_catalogs, the loader `cko` itself uses.
 
     One implementation: the files are read within bounds, the entries merged
     over the catalog's and the config's fabrication defaults and checked with

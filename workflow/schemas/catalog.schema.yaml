@@ -4,7 +4,7 @@ description: >
   `name` (the key is the name), validated after merging `defaults` against the
   design schema that `cko design` uses (cko/schemas/design.schema.json).
   This file documents the format; the workflow loads catalogs with
-  cko.catalog.load_catalogs (workflow/rules/common.smk), which enforces it and
+  cko.pipeline.catalog.load_catalogs (workflow/rules/common.smk), which enforces it and
   more: a file of at most 8 MiB of UTF-8, YAML without aliases or duplicate
   keys, reserved names refused in any case, no two names differing only in
   case, a relative surface.profile resolved against the catalog's folder.

@@ -6,7 +6,7 @@ properties:
   catalog:
     description: >
       a catalog file, or a list of them (paths relative to the working
-      directory); loaded by cko.catalog.load_catalogs
+      directory); loaded by cko.pipeline.catalog.load_catalogs
     oneOf:
       - {type: string, minLength: 1, maxLength: 4096}
       - {type: array, items: {type: string, minLength: 1, maxLength: 4096}, minItems: 1, maxItems: 1000}

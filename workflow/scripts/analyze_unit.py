@@ -4,7 +4,7 @@ import sys
 
 with open(snakemake.log[0], "w") as log:  # noqa: F821 (snakemake is injected)
     sys.stdout = sys.stderr = log
-    from cko.batch import analyze_entry
+    from cko.pipeline.batch import analyze_entry
 
     r = analyze_entry(snakemake.params.spec, os.path.dirname(snakemake.output.analysis))  # noqa: F821
     print(f"{r['name']}: {r['status']} {r.get('classification', r.get('reason', ''))}")

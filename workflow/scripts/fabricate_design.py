@@ -4,7 +4,7 @@ import sys
 
 with open(snakemake.log[0], "w") as log:  # noqa: F821 (snakemake is injected)
     sys.stdout = sys.stderr = log
-    from cko.batch import fabricate_entry
+    from cko.pipeline.batch import fabricate_entry
 
     r = fabricate_entry(os.path.dirname(snakemake.output.record))  # noqa: F821
     print(f"{r['name']}: {r['status']}{': ' + r['reason'] if r.get('reason') else ''}; files: {', '.join(r['files'])}")

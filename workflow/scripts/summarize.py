@@ -4,7 +4,7 @@ import sys
 
 with open(snakemake.log[0], "w") as log:  # noqa: F821 (snakemake is injected)
     sys.stdout = sys.stderr = log
-    from cko.summary import summary_rows, write_summary_csv, write_summary_html
+    from cko.pipeline.summary import summary_rows, write_summary_csv, write_summary_html
 
     root = os.path.dirname(snakemake.output.csv)  # noqa: F821
     rows = summary_rows(root, snakemake.params.names)  # noqa: F821

@@ -1,0 +1,238 @@
+"""The facet mesh of a tessellation: triangles, creases and signed fold angles.
+
+Each cell is two triangles split along its valley crease ``d``.  Vertex ``k``
+of ring ``i`` is ``B_k`` of layer ``i`` and ``A_k`` of layer ``i - 1``
+(:meth:`cko.design.tessellation.Tessellation.vertices`).  Cell ``k`` of a layer has
+corners ``B_k, B_{k+1}, A_{k+1}, A_k``; its mountain creases are ``B_k A_k``
+and ``B_{k+1} A_{k+1}`` (length ``c``) and its valley crease is
+``B_k A_{k+1}`` (length ``d``, (2.1)).  Triangles run counter-clockwise seen
+from outside the tube, so face normals point outward: the *top* of the paper
+is the outside of the tube, the side from which the paper calls ``c`` a
+mountain and ``d`` a valley.
+
+Fold angles follow FOLD: degrees, positive valley, negative mountain, 0 flat,
+seen from the top side.  One grid builder (:func:`grid_topology`) serves the
+closed 3D tube and the open flat pieces of the crease pattern.
+
+:class:`LazyGeometry` holds the 3D geometry of one tessellation for the
+outputs of one fabrication run: the vertices, fold angles and facet mesh of a
+state are each built on first use and then shared, so an output that needs
+none of them builds none, and none is built twice.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["GridTopology", "grid_topology", "FacetMesh", "facet_mesh", "fold_angles",
+           "assignment_from_fold_angle", "EDGE_KINDS", "LazyGeometry"]
+
+#: Edge kinds, in the paper's words: ring edges (``a``/``b``), mountain creases
+#: ``c``, valley creases ``d``.
+EDGE_KINDS = ("ring", "mountain", "valley")
+
+
+@dataclass(frozen=True)
+class GridTopology:
+    """Faces and edges of a block of cells, ``rows`` layers by ``cols`` cells.
+
+    Attributes
+    ----------
+    ring, column : (V,) int
+        Grid position of each vertex (ring index from the block's bottom,
+        column from its left).
+    faces : (F, 3) int
+        Triangles, counter-clockwise seen from the top side; face ``2 q`` is
+        the bottom triangle ``B_k B_{k+1} A_{k+1}`` of cell ``q``, face
+        ``2 q + 1`` the top triangle ``B_k A_{k+1} A_k``.
+    edges : (E, 2) int
+    kind : (E,) int
+        Index into :data:`EDGE_KINDS`.
+    edge_ring, edge_column : (E,) int
+        Address of each edge: ring edges by their ring and left column,
+        creases by their layer (the ring below) and bottom column.
+    """
+
+    ring: np.ndarray
+    column: np.ndarray
+    faces: np.ndarray
+    edges: np.ndarray
+    kind: np.ndarray
+    edge_ring: np.ndarray
+    edge_column: np.ndarray
+
+
+def grid_topology(rows, cols, *, closed):
+    """Topology of ``rows`` layers of ``cols`` cells.
+
+    ``closed=True``: the columns wrap (a tube, ``cols`` vertices per ring);
+    ``closed=False``: an open strip with ``cols + 1`` vertices per ring.
+    """
+    W = cols if closed else cols + 1
+    ring, column = np.divmod(np.arange((rows + 1) * W), W)
+
+    def vid(i, k):
+        return i * W + (k % W if closed else k)
+
+    i, k = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    i, k = i.ravel(), k.ravel()
+    bottom = np.stack([vid(i, k), vid(i, k + 1), vid(i + 1, k + 1)], axis=1)
+    top = np.stack([vid(i, k), vid(i + 1, k + 1), vid(i + 1, k)], axis=1)
+    faces = np.stack([bottom, top], axis=1).reshape(-1, 3)
+
+    ri, rk = (a.ravel() for a in np.meshgrid(np.arange(rows + 1), np.arange(cols), indexing="ij"))
+    mi, mk = (a.ravel() for a in np.meshgrid(np.arange(rows), np.arange(W), indexing="ij"))
+    edges = np.concatenate([np.stack([vid(ri, rk), vid(ri, rk + 1)], 1),
+                            np.stack([vid(mi, mk), vid(mi + 1, mk)], 1),
+                            np.stack([vid(i, k), vid(i + 1, k + 1)], 1)])
+    kind = np.repeat([0, 1, 2], [ri.size, mi.size, i.size])
+    return GridTopology(ring, column, faces, edges, kind,
+                        np.concatenate([ri, mi, i]), np.concatenate([rk, mk, k]))
+
+
+def fold_angles(vertices):
+    """Signed fold angles of every crease of a tube, degrees (valley positive).
+
+    Parameters
+    ----------
+    vertices : (m + 1, n, 3) array
+        Ring vertices (:meth:`~cko.design.tessellation.Tessellation.vertices`).
+
+    Returns
+    -------
+    dict of arrays
+        ``"mountain"`` and ``"valley"``: ``(m, n)``, indexed by layer and
+        bottom vertex; ``"ring"``: ``(m + 1, n)`` indexed by ring and left
+        vertex, NaN on the bottom and top rings (boundary).
+
+    Notes
+    -----
+    For an edge with faces ``f1``, ``f2`` (outward normals ``n1``, ``n2``) and
+    unit direction ``e`` as traversed by ``f1`` counter-clockwise, the angle
+    is ``-atan2((n1 x n2) . e, n1 . n2)``: exact signs at any magnitude, no
+    ``acos`` near 0 or 180 degrees.
+    """
+    V = np.asarray(vertices, float)
+    B, A = V[:-1], V[1:]
+    B1, A1 = np.roll(B, -1, axis=1), np.roll(A, -1, axis=1)
+    n_bot = np.cross(B1 - B, A1 - B)               # cell k, triangle B_k B_{k+1} A_{k+1}
+    n_top = np.cross(A1 - B, A - B)                # cell k, triangle B_k A_{k+1} A_k
+    valley = _signed_angle(n_bot, n_top, B - A1)
+    mountain = _signed_angle(n_top, np.roll(n_bot, 1, axis=1), B - A)
+    ring = np.full(V.shape[:2], np.nan)
+    if V.shape[0] > 2:
+        ring[1:-1] = _signed_angle(n_bot[1:], n_top[:-1], np.roll(V[1:-1], -1, axis=1) - V[1:-1])
+    return {"ring": ring, "mountain": mountain, "valley": valley}
+
+
+def _signed_angle(n1, n2, e):
+    e = e / np.linalg.norm(e, axis=-1, keepdims=True)
+    s = np.sum(np.cross(n1, n2) * e, axis=-1)
+    c = np.sum(n1 * n2, axis=-1)
+    return -np.degrees(np.arctan2(s, c))
+
+
+def assignment_from_fold_angle(angle, flat_deg=1e-9):
+    """FOLD assignment of creases from fold angles (degrees): ``"M"``, ``"V"``, ``"F"``; NaN -> ``"B"``."""
+    angle = np.asarray(angle, float)
+    out = np.full(angle.shape, "F", dtype="<U1")
+    out[angle > flat_deg] = "V"
+    out[angle < -flat_deg] = "M"
+    out[np.isnan(angle)] = "B"
+    return out
+
+
+@dataclass(frozen=True)
+class FacetMesh:
+    """Triangle mesh of a tessellation in one state.
+
+    Attributes
+    ----------
+    vertices : (V, 3) float
+        ``V = (m + 1) n``; vertex ``i n + k`` is vertex ``k`` of ring ``i``.
+    faces : (F, 3) int
+        ``F = 2 m n`` triangles, counter-clockwise seen from outside.
+    edges : (E, 2) int
+    kind : (E,) int
+        Index into :data:`EDGE_KINDS`.
+    fold_angle : (E,) float
+        Degrees, valley positive; NaN on the boundary rings.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    edges: np.ndarray
+    kind: np.ndarray
+    fold_angle: np.ndarray
+
+    @property
+    def assignment(self):
+        """``"M"``/``"V"``/``"F"``/``"B"`` of every edge, from the fold angles."""
+        return assignment_from_fold_angle(self.fold_angle)
+
+
+def facet_mesh(t, states=1, *, vertices=None, angles=None):
+    """The facet mesh of tessellation ``t`` with every layer in ``states`` (1 deployed, 2 folded).
+
+    ``vertices`` (``t.vertices(states)``) and ``angles`` (their
+    :func:`fold_angles`) may be passed when already computed
+    (:meth:`LazyGeometry.facet_mesh`).
+    """
+    V = t.vertices(states) if vertices is None else vertices
+    topo = grid_topology(t.m, t.n, closed=True)
+    angles = fold_angles(V) if angles is None else angles
+    fold = np.empty(len(topo.edges))
+    for code, name in enumerate(EDGE_KINDS):
+        sel = topo.kind == code
+        fold[sel] = angles[name][topo.edge_ring[sel], topo.edge_column[sel]]
+    return FacetMesh(V.reshape(-1, 3), topo.faces, topo.edges, topo.kind, fold)
+
+
+def _readonly(a):
+    a = np.asarray(a)
+    a.setflags(write=False)
+    return a
+
+
+class LazyGeometry:
+    """The 3D geometry of tessellation ``t``, each piece built on first use and then shared.
+
+    One per fabrication run: the crease pattern asks for the fold angles of
+    its state (mountain/valley), the FOLD file for the vertices of its folded
+    form, ``model.png`` for the deployed and folded facet meshes, the solid
+    for the facet mesh of its state.  Each of :meth:`vertices`,
+    :meth:`fold_angles` and :meth:`facet_mesh` is computed at most once per
+    state (the facet mesh from the shared vertices and fold angles), and only
+    when an output asks.  The arrays are shared, so they are read-only.
+
+    Parameters
+    ----------
+    t : Tessellation
+    """
+
+    def __init__(self, t):
+        self.tessellation = t
+        self._cache = {}
+
+    def _get(self, what, states, build):
+        key = (what, tuple(int(s) for s in self.tessellation._states(states)))
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]
+
+    def vertices(self, states=1):
+        """:meth:`Tessellation.vertices` of ``states``, ``(m + 1, n, 3)``, built once."""
+        return self._get("vertices", states, lambda: _readonly(self.tessellation.vertices(states)))
+
+    def fold_angles(self, states=1):
+        """:func:`fold_angles` of the vertices of ``states``, built once."""
+        return self._get("fold angles", states,
+                         lambda: {k: _readonly(v) for k, v in fold_angles(self.vertices(states)).items()})
+
+    def facet_mesh(self, states=1):
+        """:func:`facet_mesh` of ``states`` from the shared vertices and fold angles, built once."""
+        return self._get("facet mesh", states, lambda: facet_mesh(self.tessellation, states,
+                                                                   vertices=self.vertices(states),
+                                                                   angles=self.fold_angles(states)))

@@ -1,0 +1,314 @@
+"""Target surfaces of revolution (3.1): the generator ``rho = R(z)``, ``z1 <= z <= z2``.
+
+Three sources, as in the design spec: an expression ``R(z)``; an implicit
+``f(rho, z) = 0`` (its root in ``rho`` found by a bracketing scan, refused if
+not unique); a profile table ``z, radius`` interpolated by a monotone-preserving
+C1 spline (PCHIP), so a monotone profile gives a monotone radius (remark 3.2).
+Lengths in the spec's unit.
+
+The spec and the profile table may come from someone else: the expressions
+are parsed and bounded by :mod:`cko.design.expr`; the table is read by
+:func:`cko.inputs.read_text` (a regular UTF-8 file of at most
+``LIMITS["profile"]`` bytes, never a FIFO, a device or a directory) and
+parsed here, every refusal naming the design, the field and the line, never
+the file's content; floating-point warnings of the evaluation are silenced
+and its non-finite or non-positive results refused by one :class:`SpecError`.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import SpecError
+from .expr import compile_expression
+from ..inputs import read_text, shorten
+from ..model.roots import bracketed_root, golden_section_min
+
+__all__ = ["TargetSurface"]
+
+#: Samples of the generator used for geometric distances (chord error of the
+#: polyline is ~ curvature * (L / 20000)^2 / 8, below 1e-9 L for the paper's surfaces).
+GENERATOR_SAMPLES = 20_001
+#: Samples of ``rho`` per height used to bracket the roots of an implicit surface.
+IMPLICIT_SCAN = 400
+
+
+@dataclass(frozen=True, eq=False)
+class TargetSurface:
+    """A surface of revolution ``rho = R(z)`` on ``[z1, z2]``.
+
+    Use :meth:`from_spec`.  ``radius(z)`` is vectorised; ``distance(rho, z)``
+    is the Euclidean distance of points of the meridian half-plane to the
+    generator curve (length units).
+    """
+
+    z1: float
+    z2: float
+    _radius: object
+    description: str
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    # ------------------------------------------------------------ construction
+    @classmethod
+    def from_spec(cls, surface: dict, *, name="design", base_dir=None):
+        """Build from the ``surface:`` mapping of a spec (validated by the schema)."""
+        where = f"design {name!r}: surface"
+        z1, z2 = (float(v) for v in surface["z"])
+        if not (np.isfinite(z1) and np.isfinite(z2) and z1 < z2):
+            raise SpecError(f"{where}.z must be [z1, z2] with z1 < z2, got {surface['z']!r}")
+        given = [k for k in ("radius", "implicit", "profile") if k in surface]
+        if len(given) != 1:
+            raise SpecError(f"{where}: give exactly one of radius, implicit, profile (got {given or 'none'})")
+        kind = given[0]
+        if kind == "radius":
+            f = compile_expression(surface["radius"], ("z",), field=f"{where}.radius")
+            radius = lambda z: f(z=z)  # noqa: E731
+            desc = f"R(z) = {surface['radius']}"
+        elif kind == "implicit":
+            g = compile_expression(surface["implicit"], ("rho", "z"), field=f"{where}.implicit")
+            lo, hi = surface.get("rho_range", [0.0, 1e3 * max(1.0, abs(z1), abs(z2), z2 - z1)])
+            if not (0.0 <= lo < hi):
+                raise SpecError(f"{where}.rho_range must be [lo, hi] with 0 <= lo < hi, got {[lo, hi]!r}")
+            radius = _implicit_radius(g, float(lo), float(hi), f"{where}.implicit")
+            desc = f"{surface['implicit']} = 0"
+        else:
+            radius, desc = _profile_radius(surface["profile"], base_dir, z1, z2, f"{where}.profile")
+        self = cls(z1, z2, radius, desc)
+        self._check_samples(where)
+        return self
+
+    def _check_samples(self, where):
+        with np.errstate(all="ignore"):
+            R, z = self.samples()
+            R = np.asarray(R, dtype=float)
+            good = np.isfinite(R) & (R > 0)
+        if not np.all(good):
+            i = int(np.argmin(good))
+            raise SpecError(f"{where}: the radius must be finite and > 0 on [z1, z2]; at z = {z[i]:.6g} it is "
+                            f"{R[i]:.6g}")
+
+    # ---------------------------------------------------------------- geometry
+    def radius(self, z):
+        """``R(z)`` (length units), elementwise."""
+        return np.asarray(self._radius(np.asarray(z, dtype=float)), dtype=float)
+
+    def samples(self):
+        """``(R, z)`` of the generator at :data:`GENERATOR_SAMPLES` heights."""
+        if "samples" not in self._cache:
+            z = np.linspace(self.z1, self.z2, GENERATOR_SAMPLES)
+            self._cache["samples"] = (self._radius(z), z)
+        return self._cache["samples"]
+
+    def is_monotone(self):
+        """Whether ``R`` is monotone on ``[z1, z2]`` (required for developable designs, remark 3.2)."""
+        R, _ = self.samples()
+        dR = np.diff(R)
+        scale = np.max(np.abs(R))
+        return bool(np.all(dR >= -1e-12 * scale) or np.all(dR <= 1e-12 * scale))
+
+    def distance(self, rho, z, refine=False):
+        """Distance from points ``(rho, z)`` of the meridian plane to the generator.
+
+        Nearest vertex of the sampled generator by a k-d tree, then the two
+        adjacent segments (chord error below ~1e-9 of the size).  With
+        ``refine=True`` the foot point is then polished on the true curve by a
+        golden-section search over the two sample intervals around it
+        (accurate to ~1e-15; for a few points, e.g. rings).  Arrays of any
+        shape; length units.
+        """
+        if refine:
+            return self._refined_distance(np.asarray(rho, float), np.asarray(z, float))
+        R, Z = self.samples()
+        if "tree" not in self._cache:
+            from scipy.spatial import cKDTree        # scipy imported on use: fabrication jobs skip it
+
+            self._cache["tree"] = cKDTree(np.c_[R, Z])
+        P = np.stack([np.ravel(rho), np.ravel(z)], axis=-1)
+        _, k = self._cache["tree"].query(P)
+        best = np.full(len(P), np.inf)
+        for j0 in (k - 1, k):
+            j0 = np.clip(j0, 0, len(R) - 2)
+            A = np.c_[R[j0], Z[j0]]
+            B = np.c_[R[j0 + 1], Z[j0 + 1]]
+            AB = B - A
+            t = np.clip(np.einsum("ij,ij->i", P - A, AB) / np.einsum("ij,ij->i", AB, AB), 0.0, 1.0)
+            best = np.minimum(best, np.hypot(*(A + t[:, None] * AB - P).T))
+        return best.reshape(np.shape(rho))
+
+
+    def _refined_distance(self, rho, z):
+        R, Z = self.samples()
+        P = np.stack([np.ravel(rho), np.ravel(z)], axis=-1)
+        if "tree" not in self._cache:
+            from scipy.spatial import cKDTree        # scipy imported on use: fabrication jobs skip it
+
+            self._cache["tree"] = cKDTree(np.c_[R, Z])
+        _, k = self._cache["tree"].query(P)
+        lo = Z[np.clip(k - 1, 0, len(Z) - 1)]
+        hi = Z[np.clip(k + 1, 0, len(Z) - 1)]
+        d2 = lambda zz: (self.radius(zz) - P[:, 0]) ** 2 + (zz - P[:, 1]) ** 2  # noqa: E731
+        zz = golden_section_min(d2, lo, hi, iters=80)
+        return np.sqrt(d2(zz)).reshape(np.shape(rho))
+
+
+def _implicit_radius(g, lo, hi, field):
+    """``R(z)``: the unique root of ``g(rho, z) = 0`` in ``[lo, hi]`` (refused if none or several).
+
+    The first call scans ``rho`` at :data:`IMPLICIT_SCAN` points for 2049
+    heights and keeps a PCHIP guide through the roots; later calls bracket each
+    root around the guide (``+- 2 %`` of the range of ``rho``), falling back to
+    the full scan where that bracket fails, and polish it by Chandrupatla's
+    method, so every radius is a root of ``g`` to machine precision.
+    """
+    grid = np.unique(np.concatenate([np.linspace(lo, hi, IMPLICIT_SCAN // 2),
+                                     lo + (hi - lo) * np.geomspace(1e-6, 1.0, IMPLICIT_SCAN // 2)]))
+    f = lambda r, zz: g(rho=r, z=zz)  # noqa: E731
+    guide = {}
+
+    def scan(z):
+        G = g(rho=grid[None, :], z=z[:, None])
+        s = np.sign(G)
+        change = s[:, :-1] * s[:, 1:] < 0
+        exact = s == 0
+        count = change.sum(axis=1) + exact.sum(axis=1)
+        if np.any(count != 1):
+            i = int(np.argmax(count != 1))
+            raise SpecError(f"{field}: {int(count[i])} roots in rho at z = {z[i]:.6g} within rho_range "
+                            f"[{lo:g}, {hi:g}]; give a rho_range that holds exactly one")
+        out = np.empty(len(z))
+        has_exact = exact.any(axis=1)
+        out[has_exact] = grid[np.argmax(exact[has_exact], axis=1)]
+        rows = np.nonzero(~has_exact)[0]
+        cols = np.argmax(change[rows], axis=1)
+        out[rows] = bracketed_root(f, grid[cols], grid[cols + 1], args=(z[rows],))
+        return out
+
+    def radius(z):
+        with np.errstate(all="ignore"):          # non-finite values of g: refused by _check_samples, silently
+            return _radius(z)
+
+    def _radius(z):
+        z = np.asarray(z, float)
+        flat = z.ravel()
+        if "spline" not in guide:
+            zs = np.linspace(np.min(flat), np.max(flat), 2049) if flat.size > 2049 else np.unique(flat)
+            if zs.size >= 2:
+                from scipy.interpolate import PchipInterpolator
+
+                guide["spline"] = PchipInterpolator(zs, scan(zs))
+                guide["z"] = (zs[0], zs[-1])
+            else:
+                return scan(flat).reshape(z.shape)
+        spline, (z_lo, z_hi) = guide["spline"], guide["z"]
+        inside = (flat >= z_lo) & (flat <= z_hi)
+        out = np.empty(flat.size)
+        if np.any(~inside):
+            out[~inside] = scan(flat[~inside])
+        if np.any(inside):
+            zi = flat[inside]
+            r0 = spline(zi)
+            d = 0.02 * (hi - lo)
+            a, b = np.clip(r0 - d, lo, hi), np.clip(r0 + d, lo, hi)
+            ok = np.sign(f(a, zi)) * np.sign(f(b, zi)) <= 0
+            res = np.empty(zi.size)
+            if np.any(ok):
+                res[ok] = bracketed_root(f, a[ok], b[ok], args=(zi[ok],))
+            if np.any(~ok):
+                res[~ok] = scan(zi[~ok])
+            out[inside] = res
+        return out.reshape(z.shape)
+    return radius
+
+
+#: Longest accepted field of a profile table, characters (a double needs at most ~25).
+PROFILE_FIELD_MAX = 100
+
+
+def _profile_radius(path, base_dir, z1, z2, field):
+    """PCHIP interpolation of a ``z,radius`` CSV table read within bounds (:func:`read_profile`)."""
+    if not isinstance(path, str) or not path:
+        raise SpecError(f"{field}: expected the path of a CSV file, got {shorten(path, 40)}")
+    full = path if base_dir is None or os.path.isabs(path) else os.path.join(base_dir, path)
+    z, r, lines = read_profile(full, field)
+    if z1 < z[0]:
+        raise SpecError(f"{field}: z1 = {z1:g} is below the table's first z (line {lines[0]}); "
+                        "the table must cover [z1, z2]")
+    if z2 > z[-1]:
+        raise SpecError(f"{field}: z2 = {z2:g} is above the table's last z (line {lines[-1]}); "
+                        "the table must cover [z1, z2]")
+    from scipy.interpolate import PchipInterpolator
+
+    with np.errstate(all="ignore"):
+        spline = PchipInterpolator(z, r)
+
+    def radius(zz):
+        with np.errstate(all="ignore"):      # overflowing slopes of extreme tables: inf, refused by _check_samples
+            return spline(zz)
+    return radius, f"profile {path}"
+
+
+def read_profile(path, field):
+    """``(z, radius, line_numbers)`` of a CSV profile table: ``z,radius`` header, then rows of two numbers.
+
+    The file is read by :func:`cko.inputs.read_text` (regular file, size
+    limit, UTF-8).  Blank lines and ``#`` comments are skipped; the header
+    may be commented (``# z,radius``, as ``numpy.savetxt`` writes it).  Every
+    row holds two finite numbers, the radius > 0, ``z`` strictly increasing;
+    at least two rows.  Each refusal names ``field`` and the line, never the
+    file's content.
+
+    Raises
+    ------
+    SpecError
+    """
+    text = read_text(path, field, kind="profile")
+    where = f"{field}: {shorten(path, 200)}"
+    header = None
+    zs, rs, lines = [], [], []
+    for k, line in enumerate(io.StringIO(text, newline="\n"), start=1):   # lazily, split at \n only
+        body = line.partition("#")[0]
+        if header is None:
+            named = body if body.strip() else line.lstrip(" \t#")
+            if named.count(",") == 1 and [c.strip().lower() for c in named.split(",")] == ["z", "radius"]:
+                header = k
+                continue
+            if not line.strip() or not body.strip():
+                continue                                          # blank line or comment before the header
+            raise SpecError(f"{where}: line {k}: expected the header line z,radius before the data "
+                            "(columns z and radius, comma-separated)")
+        if not body.strip():
+            continue
+        count = body.count(",") + 1                               # before split(): a 16 MB line of commas
+        if count != 2:
+            raise SpecError(f"{where}: line {k}: expected 2 comma-separated values (z,radius), got {count}")
+        cells = body.split(",")
+        row = []
+        for name, cell in zip(("z", "radius"), cells):
+            cell = cell.strip()
+            try:
+                if len(cell) > PROFILE_FIELD_MAX:
+                    raise ValueError
+                x = float(cell)
+            except ValueError:
+                raise SpecError(f"{where}: line {k}: the {name} value is not a number") from None
+            if not math.isfinite(x):
+                raise SpecError(f"{where}: line {k}: the {name} value is not a finite number")
+            row.append(x)
+        if row[1] <= 0:
+            raise SpecError(f"{where}: line {k}: the radius must be > 0")
+        if zs and row[0] <= zs[-1]:
+            raise SpecError(f"{where}: line {k}: z must increase strictly (it does not exceed z on line {lines[-1]})")
+        zs.append(row[0])
+        rs.append(row[1])
+        lines.append(k)
+    if header is None:
+        raise SpecError(f"{where}: no header line z,radius (the table is empty or has no header)")
+    if len(zs) < 2:
+        raise SpecError(f"{where}: {len(zs)} data row{'' if len(zs) == 1 else 's'} after the header "
+                        f"(line {header}); at least two are needed")
+    return np.array(zs), np.array(rs), lines

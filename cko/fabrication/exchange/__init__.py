@@ -1,0 +1,1 @@
+"""File formats: one module per format, each a writer with one signature (see :mod:`.formats`)."""

@@ -1,0 +1,53 @@
+"""Verification of a built solid against its facet mesh: the checks behind :func:`~cko.fabrication.solid.solid_checks`."""
+
+from __future__ import annotations
+
+import math
+
+import manifold3d as m3
+import numpy as np
+
+from ... import tolerances as tol
+from ...design.checks import Check
+from .facets import _design_bbox
+from .volume import _union_volume_quadrature
+
+
+def _checks(solid, mesh, scale_mm, plan, volume_lower):
+    man, tm = solid.manifold, solid.mesh
+    checks = []
+    status_ok = man.status() == m3.Error.NoError and not man.is_empty()
+    checks.append(Check("manifold3d status NoError and non-empty", status_ok, 0.0 if status_ok else 1.0, 0.0))
+    is_volume = bool(tm.is_volume)
+    checks.append(Check("closed volume (trimesh is_volume; 0 = yes)", is_volume, 0.0 if is_volume else 1.0, 0.0))
+    bodies = len(man.decompose())
+    checks.append(Check("one body (number of bodies - 1)", bodies == 1, bodies - 1, 0.0))
+    genus = int(man.genus())
+    checks.append(Check(f"genus equals {plan.expected_genus} (manifold3d; |genus - expected|)",
+                        genus == plan.expected_genus, abs(genus - plan.expected_genus), 0.0))
+    tg = 1 - int(tm.euler_number) / 2
+    checks.append(Check(f"genus equals {plan.expected_genus} (trimesh 1 - euler/2; |genus - expected|)",
+                        tg == plan.expected_genus, abs(tg - plan.expected_genus), 0.0))
+    positions = np.asarray(tm.vertices)
+    shared = len(positions) - len(np.unique(positions, axis=0))
+    checks.append(Check("surface never touches itself (vertices sharing a position)", shared == 0, shared, 0.0))
+    vol = float(man.volume())
+    lo, hi = volume_lower, plan.volume_upper
+    rel = max(lo - vol, vol - hi, 0.0) / hi if vol > 0 else math.inf
+    bound_tol = 1e-9                                  # double-precision volumes of exact polytopes
+    checks.append(Check("volume positive and within the union bounds (relative violation)",
+                        vol > 0 and rel <= bound_tol, rel, bound_tol))
+    if plan.bottom is not None:
+        est, se, _ = _union_volume_quadrature(plan.groups, plan.slab)    # the parts the plan measured
+        err = abs(vol - est) / est
+        vtol = max(tol.SOLID_VOLUME_RTOL, 6 * se / est)
+        checks.append(Check("volume equals the quadrature of the parts' union (relative error)",
+                            err <= vtol, err, vtol))
+    dlo, dhi = _design_bbox(mesh, scale_mm)
+    b = np.asarray(man.bounding_box(), float)
+    blo, bhi = b[:3], b[3:]
+    h = plan.half_thickness
+    excursion = float(np.max(np.concatenate([blo - dlo, dlo - h - blo, dhi - bhi, bhi - dhi - h])))
+    checks.append(Check(f"bounding box equals the design's within {h:.4g} mm (largest excursion, mm)",
+                        excursion <= tol.SOLID_BBOX_ATOL_MM, excursion, tol.SOLID_BBOX_ATOL_MM))
+    return checks

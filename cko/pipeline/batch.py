@@ -1,0 +1,208 @@
+"""One catalog entry at a time, never stopping a batch: solve, fabricate, analyse.
+
+The functions behind the workflow's rules.  Each writes its files into the
+entry's directory and returns a record; a design problem (an infeasible or
+invalid spec, a fabrication request that cannot be met, a failed check or
+verification) becomes the record's ``status`` and ``reason``, not an
+exception, so one bad design does not stop the others.  Files are written
+atomically; placeholders say why a preview is missing.
+
+Statuses, in the order a summary sorts them: :data:`STATUSES`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+from ..errors import BusyError, CkoError, FabricationError, InfeasibleDesignError, SpecError, VerificationError
+from ..files import atomic_path, directory_lock, remove_stale_temporaries, write_json
+
+__all__ = ["STATUSES", "solve_entry", "fabricate_entry", "analyze_entry", "write_placeholder", "read_json"]
+
+#: ``ok``: made and every check passed; ``check failed``: made, a check failed
+#: (the record names it); ``infeasible``: no design satisfies the spec;
+#: ``invalid``: the spec is refused; ``fabrication refused``: the files cannot
+#: be made as asked (e.g. a piece larger than the sheet); ``error``: an
+#: unexpected exception (a bug: the reason names it, the traceback is in the
+#: entry's log); ``skipped``: nothing to fabricate (the design was not made).
+STATUSES = ("ok", "check failed", "infeasible", "invalid", "fabrication refused", "error", "skipped")
+
+
+def _unexpected(exc):
+    """Status ``error`` for an exception no stage raises on purpose: the reason names it, the traceback goes to
+    stderr (the job's log), and the batch goes on."""
+    import traceback
+
+    traceback.print_exception(exc, file=sys.stderr)
+    from ..inputs import shorten
+
+    return {"status": "error", "reason": f"unexpected {type(exc).__name__}: {shorten(str(exc), 200)[1:-1]} "
+                                         "(a bug in cko: the traceback is in this entry's log)"}
+
+
+def read_json(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def solve_entry(spec, directory):
+    """Solve ``spec`` into ``directory/design.json`` (with ``status``, ``reason``, ``seconds``).
+
+    Returns
+    -------
+    dict
+        The design.json record.
+    """
+    from ..design import solve
+
+    with directory_lock(directory, create=True):
+        return _solve_entry(solve, spec, directory)
+
+
+def _solve_entry(solve, spec, directory):
+    remove_stale_temporaries(directory)
+    t0 = time.perf_counter()
+    try:
+        result = solve(spec)
+    except InfeasibleDesignError as exc:
+        record = {"name": spec.get("name"), "kind": spec.get("kind"), "status": "infeasible", "reason": str(exc),
+                  "spec": spec}
+    except CkoError as exc:
+        record = {"name": spec.get("name"), "kind": spec.get("kind"), "status": "invalid", "reason": str(exc),
+                  "spec": spec}
+    except Exception as exc:                                  # a bug: this entry fails, the batch goes on
+        record = {"name": spec.get("name"), "kind": spec.get("kind"), **_unexpected(exc), "spec": spec}
+    else:
+        record = result.to_dict()
+        failed = [c.name for c in result.checks if not c.passed]
+        record["status"] = "check failed" if failed else "ok"
+        record["reason"] = "; ".join(failed)
+    record["seconds"] = time.perf_counter() - t0
+    write_json(os.path.join(directory, "design.json"), record)
+    return record
+
+
+def write_placeholder(path, title, text):
+    """A PNG saying why there is no picture (for reports and summaries)."""
+    import textwrap
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(6, 2.4))
+    fig.text(0.5, 0.7, title, ha="center", va="center", fontsize=12, weight="bold")
+    fig.text(0.5, 0.35, "\n".join(textwrap.wrap(text, 80)[:6]), ha="center", va="center", fontsize=8)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+
+
+PREVIEWS = ("pattern.png", "model.png")
+
+
+def fabricate_entry(directory, **options):
+    """Fabricate the design in ``directory`` (see :func:`cko.fabrication.fabricate.fabricate`); record in ``fabrication.json``.
+
+    Holds the directory's lock (:func:`cko.files.directory_lock`) throughout.
+    ``fabrication.json`` is the record :func:`~cko.fabrication.fabricate.fabricate` wrote
+    (files, options, notes, seconds by output) with this entry's ``status``,
+    ``reason`` and total ``seconds``.  When nothing is fabricated (a design
+    not made, a refused request, a failed check) the outputs an earlier run
+    recorded are removed, so the record's ``files`` (empty) is true.
+    ``pattern.png`` and ``model.png`` always exist afterwards: the previews,
+    or placeholders saying why there are none.
+
+    Returns
+    -------
+    dict
+        ``{"status", "reason", "files", "notes", "seconds", "checks_failed", ...}``.
+
+    Raises
+    ------
+    BusyError
+        Another cko process is writing ``directory``.
+    """
+    from ..design.record import DESIGN_FILE, RECORD_FILE, not_made, read_fabrication_record, read_json_object
+    from ..fabrication.fabricate import fabricate, remove_outputs
+
+    directory = os.fspath(directory)
+    t0 = time.perf_counter()
+    with directory_lock(directory):
+        name = os.path.basename(os.path.normpath(directory))
+        record = {"name": name, "files": [], "notes": [], "reason": "", "checks_failed": []}
+        try:
+            design = read_json_object(os.path.join(directory, DESIGN_FILE))
+        except CkoError as exc:
+            design = None
+            record.update(status="fabrication refused", reason=str(exc))
+        if design is not None:
+            if isinstance(design.get("name"), str):
+                record["name"] = name = design["name"]
+            if not_made(design):
+                record.update(status="skipped", reason=f"design {design['status']}: {design.get('reason', '')}")
+            else:
+                try:
+                    result = fabricate(directory, **options)
+                except (FabricationError, SpecError) as exc:
+                    record.update(status="fabrication refused", reason=str(exc))
+                except VerificationError as exc:
+                    record.update(status="check failed", reason=f"verification failed: {exc}",
+                                  checks_failed=[c.name for c in getattr(exc, "checks", []) if not c.passed])
+                except BusyError:
+                    raise
+                except Exception as exc:                  # a bug: this entry fails, the batch goes on
+                    record.update(_unexpected(exc))
+                else:
+                    record = {**result.record, "status": "ok", "reason": ""}
+        if record["status"] != "ok":                          # nothing made: no earlier output stays claimed
+            try:
+                earlier = (read_fabrication_record(directory) or {}).get("files", [])
+            except CkoError:
+                earlier = []
+            remove_outputs(directory, earlier)
+        for png in PREVIEWS:
+            if png not in record["files"]:
+                write_placeholder(os.path.join(directory, png), f"{name}: no {png[:-4]} preview",
+                                  record["reason"] or record["status"])
+        record["seconds"] = time.perf_counter() - t0
+        write_json(os.path.join(directory, RECORD_FILE), record)
+    return record
+
+
+def analyze_entry(spec, directory):
+    """Analyse a ``kind: unit`` entry: ``analysis.json`` (as ``cko analyze --json``) and ``landscape.png``."""
+    from ..model.analysis import analyze_unit
+    from .figures import figure_energy_landscape
+
+    with directory_lock(directory, create=True):
+        return _analyze_entry(analyze_unit, figure_energy_landscape, spec, directory)
+
+
+def _analyze_entry(analyze_unit, figure_energy_landscape, spec, directory):
+    t0 = time.perf_counter()
+    args = (spec["n"], spec["a"], spec["b"], spec["c"], spec["beta"])
+    try:
+        record = {"name": spec["name"], "kind": "unit", **analyze_unit(*args).to_dict()}
+        record["status"], record["reason"] = "ok", ""
+    except CkoError as exc:
+        record = {"name": spec["name"], "kind": "unit", "status": "invalid", "reason": str(exc)}
+    except Exception as exc:                                  # a bug: this entry fails, the batch goes on
+        record = {"name": spec["name"], "kind": "unit", **_unexpected(exc)}
+    png = os.path.join(directory, "landscape.png")
+    if record["status"] == "ok":
+        try:
+            with atomic_path(png) as tmp:
+                figure_energy_landscape(tmp, *args)
+        except Exception as exc:                              # the analysis stands; the picture says why not
+            failure = _unexpected(exc)
+            record.update(status="error", reason=f"landscape: {failure['reason']}")
+    if record["status"] != "ok":
+        write_placeholder(png, f"{spec['name']}: no landscape", record["reason"])
+    record["seconds"] = time.perf_counter() - t0
+    write_json(os.path.join(directory, "analysis.json"), record)
+    return record
