@@ -194,6 +194,17 @@ def directory_lock(directory, *, create=False):
     []
     """
     directory = os.fspath(directory)
+    _lockable_directory(directory, create)
+    lock = os.path.join(directory, LOCK_NAME)
+    key, st = _acquire(directory, lock)
+    try:
+        yield
+    finally:
+        _release(key, lock, st)
+
+
+def _lockable_directory(directory, create):
+    """Refuse (:class:`OutputError`) a ``directory`` that is missing (made first if ``create``) or not a directory."""
     if create:
         try:
             os.makedirs(directory, exist_ok=True)
@@ -204,7 +215,10 @@ def directory_lock(directory, *, create=False):
     if not os.path.isdir(directory):
         what = "it does not exist" if not os.path.lexists(directory) else "it is not a directory"
         raise OutputError(f"{directory}: cannot write: {what}")
-    lock = os.path.join(directory, LOCK_NAME)
+
+
+def _acquire(directory, lock):
+    """Take the lock file ``lock`` (or count one more level if this thread holds it); its ``_held`` key and stat."""
     for _ in range(_LOCK_ATTEMPTS):
         fd = _open_lock(directory, lock)
         keep = False
@@ -218,7 +232,7 @@ def directory_lock(directory, *, create=False):
                 if entry is not None:
                     entry[1] += 1
             if entry is not None:
-                break                                   # nested: the outer holder's descriptor keeps the lock
+                return key, st                          # nested: the outer holder's descriptor keeps the lock
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -231,28 +245,28 @@ def directory_lock(directory, *, create=False):
             with _held_guard:
                 _held[key] = [fd, 1]
             keep = True                                 # open until the outermost release
-            break
+            return key, st
         finally:
             if not keep:
                 os.close(fd)
-    else:
-        raise BusyError(f"{directory}: busy: the lock file {LOCK_NAME} keeps changing; try again")
-    try:
-        yield
-    finally:
-        with _held_guard:
-            entry = _held[key]
-            entry[1] -= 1
-            last = entry[1] == 0
-            if last:
-                del _held[key]
+    raise BusyError(f"{directory}: busy: the lock file {LOCK_NAME} keeps changing; try again")
+
+
+def _release(key, lock, st):
+    """One level less of the lock ``key``; at the outermost, remove the lock file and close it (releasing the flock)."""
+    with _held_guard:
+        entry = _held[key]
+        entry[1] -= 1
+        last = entry[1] == 0
         if last:
-            try:
-                if _same_file(lock, st):
-                    os.remove(lock)                     # removed while still locked: no one takes a stale file
-            except OSError:
-                pass                                    # a read-only directory: the file stays, unlocked
-            os.close(entry[0])                          # releases the flock
+            del _held[key]
+    if last:
+        try:
+            if _same_file(lock, st):
+                os.remove(lock)                     # removed while still locked: no one takes a stale file
+        except OSError:
+            pass                                    # a read-only directory: the file stays, unlocked
+        os.close(entry[0])                          # releases the flock
 
 
 def remove_stale_temporaries(directory):

@@ -15,7 +15,11 @@ else.  What this module reads is bounded before it is parsed:
   duplicate keys (the last one would win silently), and with ``1e-3`` read as
   the number a user means (YAML 1.1 wants ``1.0e-3``);
 * JSON without ``NaN``/``Infinity`` and nested at most :data:`MAX_DEPTH` deep;
-* numbers finite (:func:`require_finite`);
+* numbers finite (:func:`require_finite`, :func:`finite_number`), and a number
+  given for an option a real number in its range (:func:`positive_number`:
+  never a string or a bool);
+* a design name one rule (:data:`NAME_RE`, :func:`check_name`), since it
+  names a folder;
 * values echoed in messages cut to :data:`MAX_ECHO` characters
   (:func:`shorten`).
 
@@ -45,13 +49,16 @@ import math
 import os
 import re
 import stat
+from numbers import Integral, Real
+from typing import NamedTuple
 
 import yaml
 
-from .errors import SpecError
+from .errors import FabricationError, SpecError
 
 __all__ = ["LIMITS", "MAX_DEPTH", "MAX_ECHO", "shorten", "read_bytes", "read_text", "load_yaml_text",
-           "load_json_text", "require_finite"]
+           "load_json_text", "require_finite", "finite_float", "finite_number", "Bound", "MAX_LENGTH_MM",
+           "MAX_LENGTH", "positive_number", "NAME_MAX", "NAME_RE", "NAME_RULE", "is_design_name", "check_name"]
 
 #: Largest accepted size of each kind of input file, bytes, with the reason.
 #: A spec is a few hundred bytes; the 1000-design catalog of the throughput
@@ -362,9 +369,192 @@ def require_finite(value, label, *, error=SpecError, path=""):
     stack = [(path, value)]
     while stack:
         where, v = stack.pop()
-        if isinstance(v, float) and not math.isfinite(v):
-            raise error(f"{label}: field {where or '(top level)'!r}: {v!r} is not a finite number")
+        if isinstance(v, float):
+            finite_number(v, f"{label}: field {where or '(top level)'!r}", error=error)
         if isinstance(v, dict):
             stack.extend(((f"{where}.{k}" if where else str(k)), x) for k, x in v.items())
         elif isinstance(v, (list, tuple)):
             stack.extend((f"{where}[{i}]", x) for i, x in enumerate(v))
+
+
+# ------------------------------------------------------------------ numbers a user gives
+def finite_float(value, *, text=False):
+    """``value`` as a float if it is a finite real number, else None: the one rule of cko for "a finite number".
+
+    A real number is an ``int``, a ``float`` or another :class:`numbers.Real` (numpy's, ``Fraction``),
+    never a ``bool`` (nor None, a string, a list); with ``text=True`` also a string that ``float`` reads
+    (a command-line flag, a cell of a profile table).  Finite: not NaN or infinite, and not an integer
+    beyond the doubles (~1.8e308, which ``float`` cannot convert).
+
+    Examples
+    --------
+    >>> finite_float(3), finite_float(True), finite_float(float("nan")), finite_float(10 ** 400)
+    (3.0, None, None, None)
+    >>> finite_float("1e-3", text=True), finite_float("1e-3")
+    (0.001, None)
+    """
+    x = _real(value, text)
+    return x if x is not None and math.isfinite(x) else None
+
+
+def _real(value, text):
+    """``float(value)`` of a real number (a huge integer: +-inf), else None."""
+    if text and isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return None
+    if isinstance(value, bool) or not isinstance(value, Real):
+        return None
+    try:
+        return float(value)
+    except OverflowError:                               # an integer beyond the doubles
+        return math.inf if value > 0 else -math.inf
+    except (TypeError, ValueError):                     # pragma: no cover (an exotic Real)
+        return None
+
+
+def finite_number(value, label=None, *, error=SpecError, text=False, what=None, finite="a finite number"):
+    """``value`` as a float if it is a finite real number (:func:`finite_float`); else ``error``, one line.
+
+    Parameters
+    ----------
+    label : str or None
+        Where the value was read (``"design 'x': field 'h1'"``), the message's prefix.
+    what : str, optional
+        The value as the message shows it (default: :func:`shorten` of it).
+    finite : str
+        What the value is not when it is not finite (``"a finite double (...)"``).
+
+    Raises
+    ------
+    error
+        ``"<label>: <what> is not a number"`` or ``"<label>: <what> is not <finite>"``.
+
+    Examples
+    --------
+    >>> finite_number(float("inf"), "design 'x': field 'h1'")
+    Traceback (most recent call last):
+    ...
+    cko.errors.SpecError: design 'x': field 'h1': inf is not a finite number
+    """
+    x = _real(value, text)
+    if x is not None and math.isfinite(x):
+        return x
+    shown = shorten(value) if what is None else what
+    reason = f"{shown} is not a number" if x is None else f"{shown} is not {finite}"
+    raise error(reason if label is None else f"{label}: {reason}")
+
+
+class Bound(NamedTuple):
+    """A limit of :func:`positive_number`, with the reason its refusal gives (``""``: none)."""
+
+    value: float
+    reason: str = ""
+
+
+#: Largest length (mm) of any fabrication option (sheet sides, tab, kerf,
+#: perforation, solid thickness, ...) and of any crease at the chosen scale:
+#: 100 m.  No sheet, laser bed or printer comes near it, so a larger value is
+#: a typo (or an attack: a crease of 1e300 mm overflows the layout); and up
+#: to it double precision keeps the layout's rounding (~1e5 mm x 1e-16 per
+#: operation) five orders below :data:`cko.tolerances.DXF_LENGTH_ATOL_MM`.
+MAX_LENGTH_MM = 1e5
+
+#: :data:`MAX_LENGTH_MM` as a :class:`Bound`, the default of :func:`positive_number`.
+MAX_LENGTH = Bound(MAX_LENGTH_MM, "100 m: no sheet, laser or printer is larger")
+
+
+def positive_number(value, name, *, allow_zero=False, at_least=None, at_most=MAX_LENGTH, unit="mm",
+                    error=FabricationError, prefix="fabrication option"):
+    """``value`` as a float if it is a number the user may give for option ``name``; else ``error``, one line.
+
+    The one validator of every number a user gives for an option: the crease
+    pattern's, the DXF's, the solids', :class:`cko.fabrication.fabricate.FabricationOptions`.
+    A number is a real number (:func:`finite_float`): an ``int`` or ``float`` (or
+    numpy's, a ``Fraction``), never a ``bool`` and never a string: the CLI
+    converts its flags to floats, and a spec's YAML gives numbers, so ``"10"``
+    is a mistake to report, not to guess at.  It must be finite and positive
+    (``allow_zero``: non-negative), at least ``at_least`` when given, and at
+    most ``at_most`` (default :data:`MAX_LENGTH`, 100 m: a longer length is
+    absurd for paper, laser or printer; ``None`` for no bound, e.g. the scale,
+    whose bound depends on the design).  A bound is a number or a
+    :class:`Bound` whose reason the refusal gives.
+
+    Raises
+    ------
+    error
+        One line naming ``prefix`` ``name``, the range that works and the value given.
+
+    Examples
+    --------
+    >>> positive_number(2, "tab_mm")
+    2.0
+    >>> positive_number("10", "scale_mm", at_most=None, unit="mm per unit")
+    Traceback (most recent call last):
+    ...
+    cko.errors.FabricationError: fabrication option 'scale_mm' must be positive, got '10' (a str: give a number of mm per unit)
+    """
+    shown = shorten(value)
+    lo, lo_why = _bound(at_least)
+    hi, hi_why = _bound(at_most)
+    adjective = "a non-negative number" if allow_zero else "positive"
+    hint = f"a number of {unit}" + (f" up to {hi:.10g}" if hi is not None else "")
+    v = _real(value, False)
+    if v is None:
+        raise error(f"{prefix} {name!r} must be {adjective}, got {shown} (a {type(value).__name__}: give {hint})")
+    if v == math.inf and isinstance(value, Integral):   # a huge int: too large, not "not positive"
+        if hi is None:
+            raise error(f"{prefix} {name!r} must be a finite number of {unit}, got {shown}")
+        v = hi * 2.0
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise error(f"{prefix} {name!r} must be {adjective}, got {shown} (give {hint})")
+    if lo is not None and v < lo:
+        raise error(f"{prefix} {name!r} must be at least {lo:.10g} {unit}{lo_why}, got {shown}")
+    if hi is not None and v > hi:
+        raise error(f"{prefix} {name!r} must be at most {hi:.10g} {unit}{hi_why}, got {shown}")
+    return v
+
+
+def _bound(b):
+    """``(value, " (reason)")`` of a bound of :func:`positive_number` (``(None, "")`` for none)."""
+    if b is None:
+        return None, ""
+    if isinstance(b, Bound):
+        return b.value, f" ({b.reason})" if b.reason else ""
+    return b, ""
+
+
+# ------------------------------------------------------------------ design names
+#: Longest design name: a name is a file and folder name (``outputs/NAME/``), whose
+#: limit is 255 bytes; 100 ASCII characters leave room for suffixes and paths.
+NAME_MAX = 100
+
+#: A design name, matched with :func:`re.fullmatch` (never ``$``, which also
+#: matches before a trailing newline).  The design schema
+#: (``cko/schemas/design.schema.json``) and the catalog schema
+#: (``workflow/schemas/catalog.schema.yaml``) state the same rule for
+#: validators of other languages; ``tests/test_inputs.py`` keeps them equal.
+NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,%d}" % (NAME_MAX - 1))
+
+#: What :data:`NAME_RE` means, for messages.
+NAME_RULE = (f"a design name is 1 to {NAME_MAX} ASCII letters, digits, '_', '.' or '-', starting with a letter "
+             "or digit (it names the output folder)")
+
+
+def is_design_name(name):
+    """Whether ``name`` is a design name: a string :data:`NAME_RE` matches in full.
+
+    Examples
+    --------
+    >>> is_design_name("vase-2.b"), is_design_name("abc\\n"), is_design_name("a" * 101), is_design_name(7)
+    (True, False, False, False)
+    """
+    return isinstance(name, str) and NAME_RE.fullmatch(name) is not None
+
+
+def check_name(name, label, *, error=SpecError):
+    """Refuse a name that is not a design name (:func:`is_design_name`): ``error`` ``"<label>: <name> is not a
+    design name: <rule>"``."""
+    if not is_design_name(name):
+        raise error(f"{label}: {shorten(name)} is not a design name: {NAME_RULE}")

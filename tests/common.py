@@ -7,12 +7,17 @@ twist), and polishes it by bounded quasi-Newton minimisation (scipy
 L-BFGS-B, then projected Newton) of the energy.  It uses only ``energy_bar``,
 ``energy_gradient`` and ``energy_hessian``, which ``test_energy.py`` checks
 against the paper's formulas and finite differences.
+
+``paper_energy`` and ``valley_barrier`` use no cko code at all: the energy
+(2.2) written from (2.1)-(2.5), and the barrier as the highest point of the
+valley between the two stable states, found by brute force; they are the
+references of the barriers the tests expect (e.g. the unit of figure 5).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize, minimize_scalar
 
 from cko.model.energy import energy_bar, energy_gradient, energy_hessian
 from cko.model.landscape import grid_local_minima
@@ -169,6 +174,47 @@ def grid_mountain_pass(n, a, b, c, beta, state_a, state_b, grid=801):
         if added[na] and added[nb] and find(na) == find(nb):
             return float(E[i])
     return float("nan")
+
+
+def paper_energy(n, a, b, c, beta, h, phi):
+    """``Ubar = U / (EA c)`` of (2.2) written from (2.1)-(2.5) alone (no cko code), broadcasting ``h``, ``phi``."""
+    s = np.sin(np.pi / n)
+    r, R = a / (2 * s), b / (2 * s)                                      # (2.3)
+    d = np.sqrt(b * b + c * c - 2 * b * c * np.cos(beta))               # (2.1)
+    ct = np.sqrt(h * h + r * r + R * R - 2 * r * R * np.cos(phi))      # (2.4)
+    dt = np.sqrt(h * h + r * r + R * R - 2 * r * R * np.cos(phi + 2 * np.pi / n))      # (2.5)
+    return n / 2 * ((ct - c) ** 2 / c ** 2 + (dt - d) ** 2 / (c * d))  # (2.2) with k_m = EA/c, k_v = EA/d
+
+
+def valley_barrier(n, a, b, c, beta, grid=1001):
+    """Energy barrier of a bistable unit by brute force on :func:`paper_energy`: ``(barrier, phi)``.
+
+    Along the valley ``E(phi) = min_h Ubar(h, phi)`` (the curve ``dU/dh = 0`` of section 2b), the largest
+    value between its two lowest minima (the stable states).  Minima over ``h`` on a ``grid``-point lattice
+    of ``[0, c + d]``, polished by bounded Brent; the valley sampled on ``grid`` twists of ``[0, phi_s]``, its
+    maximum located on 201 polished samples and polished by bounded Brent.  Knows nothing of the closed
+    form ``phi0 = pi/2 - pi/n`` (the paper's saddle), so it checks it; relative accuracy ~1e-12.
+    """
+    d = np.sqrt(b * b + c * c - 2 * b * c * np.cos(beta))
+    hs = np.linspace(0.0, c + d, grid)
+
+    def valley(phi):
+        E = paper_energy(n, a, b, c, beta, hs, phi)
+        k = int(np.argmin(E))
+        res = minimize_scalar(lambda h: paper_energy(n, a, b, c, beta, h, phi), method="bounded",
+                              bounds=(hs[max(k - 1, 0)], hs[min(k + 1, grid - 1)]), options={"xatol": 1e-14})
+        return min(float(res.fun), float(E[k]))
+
+    phis = np.linspace(0.0, np.pi - 2 * np.pi / n, grid)
+    E = paper_energy(n, a, b, c, beta, hs[None, :], phis[:, None]).min(axis=1)
+    inner = np.nonzero((E[1:-1] <= E[:-2]) & (E[1:-1] <= E[2:]))[0] + 1
+    assert len(inner) >= 2, "not bistable: the valley has fewer than two minima"
+    i, j = sorted(inner[np.argsort(E[inner])[:2]])
+    fine = np.linspace(phis[i], phis[j], 201)
+    k = int(np.argmax([valley(p) for p in fine]))
+    res = minimize_scalar(lambda p: -valley(p), method="bounded", bounds=(fine[k - 1], fine[k + 1]),
+                          options={"xatol": 1e-13})
+    return -float(res.fun), float(res.x)
 
 
 def random_bistable_layers(rng, n, m, draws=20_000):

@@ -66,6 +66,7 @@ def _rows(path):
     return {r["design"]: r for r in csv.DictReader(open(path))}
 
 
+@pytest.mark.slow
 def test_a_catalog_with_failing_entries_runs_to_the_end(tmp_path):
     (tmp_path / "wf").mkdir()
     d = copy_project(tmp_path / "wf")

@@ -33,6 +33,7 @@ def quick(tmp_path_factory):
     return out, doc, p
 
 
+@pytest.mark.slow
 def test_quick_bench_writes_report_and_records(quick):
     out, doc, p = quick
     assert "REPORT.md" in p.stdout and "cko bench:" in p.stderr             # progress on stderr
@@ -49,6 +50,7 @@ def test_quick_bench_writes_report_and_records(quick):
         assert s["headlines"], s["title"]
 
 
+@pytest.mark.slow
 def test_every_plot_is_a_real_non_blank_png(quick):
     import matplotlib.image as mpimg
 
@@ -63,6 +65,7 @@ def test_every_plot_is_a_real_non_blank_png(quick):
         assert float(np.std(img[..., :3])) > 0.02, name                 # not a blank canvas
 
 
+@pytest.mark.slow
 def test_solvers_are_exact_where_the_baseline_is_approximate(quick):
     _, doc, _ = quick
     rs = [r for r in doc["records"] if r["section"] == "solvers"]
@@ -83,6 +86,7 @@ def test_solvers_are_exact_where_the_baseline_is_approximate(quick):
     assert len(answered) >= 2 and min(r["error"] for r in answered) > max(x["error"] for x in ours)
 
 
+@pytest.mark.slow
 def test_unit_closed_forms_beat_every_grid_on_error(quick):
     _, doc, _ = quick
     rs = [r for r in doc["records"] if r["section"] == "units"]
@@ -94,6 +98,7 @@ def test_unit_closed_forms_beat_every_grid_on_error(quick):
         assert max(ours) < 1e-12 and min(grid) > 1e3 * max(ours), quantity
 
 
+@pytest.mark.slow
 def test_surface_meridian_error_falls_with_layers(quick):
     _, doc, _ = quick
     rs = [r for r in doc["records"] if r["section"] == "surfaces" and r["error"] is not None]
@@ -108,6 +113,7 @@ def test_surface_meridian_error_falls_with_layers(quick):
         assert all(r["extra"]["ring_error"] < 1e-9 for r in rs if r["problem"] == problem and r["sizes"]["m"] > 2)
 
 
+@pytest.mark.slow
 def test_fabrication_records_verified_outputs(quick):
     _, doc, _ = quick
     rs = [r for r in doc["records"] if r["section"] == "fabrication"]

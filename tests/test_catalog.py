@@ -3,8 +3,10 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 import yaml
+from common import valley_barrier
 
 from cko import FabricationError, SpecError, solve
 from cko.pipeline.batch import analyze_entry, fabricate_entry, solve_entry
@@ -75,7 +77,9 @@ def test_batch_entries_record_every_outcome_without_raising(tmp_path):
     assert refused["status"] == "fabrication refused" and "does not fit" in refused["reason"]
     # a unit
     unit = analyze_entry({"name": "u", "kind": "unit", "n": 6, "a": 1, "b": 2, "c": 5, "beta": 1.5}, tmp_path / "u")
-    assert unit["status"] == "ok" and unit["barrier"] == pytest.approx(0.00111076, rel=1e-5)
+    barrier, phi = valley_barrier(6, 1, 2, 5, 1.5)          # brute force on the paper's energy (2.2)-(2.5)
+    assert phi == pytest.approx(np.pi / 2 - np.pi / 6, abs=1e-6)          # at the paper's saddle twist phi0
+    assert unit["status"] == "ok" and unit["barrier"] == pytest.approx(barrier, rel=1e-9)
     # the summary of all four
     rows = summary_rows(tmp_path, ["ok", "far", "hostile", "u"])
     assert [r["status"] for r in rows] == ["fabrication refused", "infeasible", "invalid", "ok"]

@@ -38,6 +38,7 @@ def test_paper_cases_agree_with_the_states_found():
     assert seen == {1, 2, 3, 5}                 # the sample visits every region of figure 4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", [
     (6, 1.0, 2.0, 5.0, 1.5),
     (8, 1.0, 2.0, 3.1, 1.5),

@@ -54,6 +54,7 @@ def test_analyze_text_output_states_units():
     assert "bistable: two zero-energy states" in p.stdout and "rad" in p.stdout and "U/(EA c)" in p.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, needle", [
     (["--n", "2", "--a", "1", "--b", "2", "--c", "5", "--beta", "1.5"], "n = 2"),
     (["--n", "6", "--a", "1", "--b", "2", "--c", "5", "--beta", "4"], "beta = 4"),
@@ -86,6 +87,7 @@ def test_python_m_cko_works():
     assert p.returncode == 0 and json.loads(p.stdout)["n"] == 6
 
 
+@pytest.mark.slow
 def test_figures_are_written_and_are_real_pictures(tmp_path):
     import matplotlib.image as mpimg
     p = run("figures", "--out", str(tmp_path / "figs"))

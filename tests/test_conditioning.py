@@ -21,6 +21,7 @@ def _by_form(section):
     return out
 
 
+@pytest.mark.slow
 def test_section_shape_markdown_and_plot(section):
     """Expected: a Section titled as specified, Markdown headed '## Conditioning: ...' with one
     table per form, and a PNG written into out_dir."""
@@ -59,6 +60,7 @@ def test_phi1_near_lambda_1_is_at_the_problems_conditioning(section):
     assert err[np.argmin(om)] > 1e3 * err[np.argmax(om)]
 
 
+@pytest.mark.slow
 def test_quick_mode_keeps_the_extremes(tmp_path):
     s = conditioning_section(str(tmp_path), quick=True)
     full = {f[0]: f[3] for f in FORMS}

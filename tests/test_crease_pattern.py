@@ -65,6 +65,7 @@ def _side_of_neighbour(mesh):
     return np.array(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(PAPER_DESIGNS))
 def test_mountain_valley_from_dihedral_signs_agree_with_the_paper(paper, name):
     t, _ = paper[name]
@@ -156,7 +157,7 @@ def test_paper_design_dxf_reread(paper, name, tmp_path):
     t, scale = paper[name]
     cp = crease_pattern(t, scale_mm=scale)
     path = tmp_path / "cp.dxf"
-    checks = write_dxf(cp, path, options=DxfOptions(crease="line"))
+    checks = write_dxf(cp, path, options=DxfOptions(crease="line")).checks
     assert all(c.passed for c in checks)
     doc = ezdxf.readfile(path)
     assert doc.dxfversion == "AC1024"                               # R2010
@@ -178,12 +179,13 @@ def test_paper_design_dxf_reread(paper, name, tmp_path):
     assert len(keys) == len(seg)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig8a", "fig10a", "fig12a"])
 def test_perforated_creases_keep_clear_of_vertices(paper, name, tmp_path):
     t, scale = paper[name]
     cp = crease_pattern(t, scale_mm=scale)
     opts = DxfOptions(crease="perforated", cut_mm=1.5, bridge_mm=0.7, vertex_margin_mm=1.2)
-    assert all(c.passed for c in write_dxf(cp, tmp_path / "p.dxf", options=opts))
+    assert all(c.passed for c in write_dxf(cp, tmp_path / "p.dxf", options=opts).checks)
     doc = ezdxf.readfile(tmp_path / "p.dxf")
     seg = np.concatenate([_lines(doc, "MOUNTAIN"), _lines(doc, "VALLEY")])
     verts = np.concatenate([p.vertices for p in cp.pieces])
@@ -260,7 +262,7 @@ def test_kerf_offsets_outlines_and_colour_profile_remaps(paper, tmp_path):
 def test_fold_file_frames_are_isometric(paper, name, tmp_path):
     t, scale = paper[name]
     cp = crease_pattern(t, scale_mm=scale)
-    assert write_fold(fold_document(cp, t), tmp_path / "p.fold").passed
+    assert write_fold(fold_document(cp, t), tmp_path / "p.fold").checks[0].passed
     doc = json.loads((tmp_path / "p.fold").read_text())
     assert doc["file_spec"] == 1.2 and doc["frame_unit"] == "mm"
     assert doc["frame_classes"] == ["creasePattern"] and doc["file_frames"][0]["frame_classes"] == ["foldedForm"]
@@ -299,10 +301,33 @@ def _nearly_closed_unit():
                         phi[0, :1])
 
 
+def _flat_fan_turn(n, a, b, c, beta):
+    """Turn of a layer's flat fan from the flat cell alone: ``n (pi - alpha - beta)``.
+
+    The cell ``B_k B_{k+1} A_{k+1} A_k`` laid flat: ``B_k = 0``, ``B_{k+1} = (b, 0)``, ``A_k`` at ``c`` from
+    ``B_k`` at angle ``beta``; ``A_{k+1}`` at ``c`` from ``B_{k+1}`` and ``a`` from ``A_k``, across the
+    diagonal ``B_{k+1} A_k`` from ``B_k`` (convex).  The next cell starts at ``B_{k+1}`` with angle ``beta``
+    to the shared crease, so each cell turns the bottom edge by ``pi - alpha - beta``, ``alpha`` the
+    interior angle at ``B_{k+1}``.
+    """
+    Bk, Bk1, Ak = np.zeros(2), np.array([b, 0.0]), c * np.array([np.cos(beta), np.sin(beta)])
+    L = np.linalg.norm(Ak - Bk1)
+    u = (Ak - Bk1) / L
+    along = (c * c - a * a + L * L) / (2 * L)
+    across = np.sqrt(c * c - along * along) * np.array([-u[1], u[0]])
+    cross = lambda v, w: v[0] * w[1] - v[1] * w[0]  # noqa: E731
+    Ak1 = next(X for X in (Bk1 + along * u + across, Bk1 + along * u - across)
+               if np.sign(cross(u, X - Bk1)) != np.sign(cross(u, Bk - Bk1)))
+    v, w = Bk - Bk1, Ak1 - Bk1
+    alpha = np.arccos(v @ w / (np.linalg.norm(v) * np.linalg.norm(w)))
+    return n * (np.pi - alpha - beta)
+
+
 def test_a_fan_that_would_overlap_is_split_with_tabs_and_said_so():
     t = _nearly_closed_unit()
     cp = crease_pattern(t, scale_mm=40.0)
-    assert abs(cp.turn[0]) / (2 * np.pi) == pytest.approx(0.98688, abs=1e-4)
+    assert abs(cp.turn[0]) == pytest.approx(_flat_fan_turn(t.n, t.a[0], t.b[0], t.c[0], t.beta[0]), rel=1e-12)
+    assert 0.98 < abs(cp.turn[0]) / (2 * np.pi) < 1                # nearly closed: the seam tab would overlap
     assert len(cp.pieces) == 2 and "split into 2 pieces" in cp.notes[0]
     _check_layout(t, cp, 40.0)
     # whole, with its seam tab, the sheet would overlap itself

@@ -62,6 +62,7 @@ def test_profile_table_surface(tmp_path):
     assert r.passed and np.allclose(r.tessellation.radii, ref.radii, rtol=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(6))
 def test_closed_loop_random_geometry_is_recovered(seed, tmp_path):
     rng = np.random.default_rng(seed)
@@ -125,12 +126,24 @@ def test_unknown_method_is_refused():
         solve(spec_for("h", FIG8["hyperboloid"]), method="magic")
 
 
-def test_baseline_reaches_the_closed_form_design_slowly_and_approximately():
+@pytest.mark.slow
+def test_baseline_reaches_the_closed_form_design_slowly_and_approximately(monkeypatch):
+    from cko.design.surface import TargetSurface
+
+    evaluations = []                                   # calls of R(z): the work of each method, not its time
+    radius = TargetSurface.radius
+    monkeypatch.setattr(TargetSurface, "radius", lambda self, z: (evaluations.append(1), radius(self, z))[1])
     spec = spec_for("h", FIG8["hyperboloid"], m=3)
-    exact, base = solve(spec), solve(spec, method="baseline")
+    exact = solve(spec)
+    closed_form = len(evaluations)
+    base = solve(spec, method="baseline")
+    iterative = len(evaluations) - closed_form
     assert "SLSQP" in base.solver["method"]
     assert np.allclose(base.tessellation.c, exact.tessellation.c, rtol=1e-4)
-    assert base.solver["seconds"] > exact.solver["seconds"]
+    assert not np.allclose(base.tessellation.c, exact.tessellation.c, rtol=1e-12, atol=0)    # approximately
+    # slowly: the optimiser evaluates the surface once per objective evaluation, hundreds of times more than
+    # the closed form's one pass over the rings plus the fit checks (which both methods run)
+    assert iterative > 100 * closed_form
 
 
 # ------------------------------------------------------------------------ CLI
@@ -139,6 +152,7 @@ def run(*args):
     return subprocess.run(["cko", *args], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_cli_design_writes_design_json(tmp_path):
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(spec_for("hyp", FIG8["hyperboloid"])))
     p = run("design", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "out"))

@@ -21,6 +21,7 @@ def dev_spec(name, surface, m=6, n=10):
     return {"name": name, "kind": "surface", "n": n, "layers": m, "developable": True, "surface": surface}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FIG10))
 def test_figure10_surfaces_have_exact_developable_designs(name):
     r = solve(dev_spec(name, FIG10[name]))
@@ -89,6 +90,7 @@ def test_closed_loop_random_developable_geometry_is_recovered(seed, tmp_path):
     assert np.allclose(t.radii, R, rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_many_layers():
     r = solve(dev_spec("cone100", {"radius": "(18 - z)/2", "z": [0, 12]}, m=100))
     assert r.passed and r.tessellation.m == 100
@@ -110,6 +112,7 @@ def test_widening_surface():
     assert r.passed and np.all(np.diff(r.tessellation.radii) > 0)
 
 
+@pytest.mark.slow
 def test_without_an_exact_design_the_least_squares_design_is_returned():
     # 6 layers cannot follow this steep-then-flat generator exactly (the shooting finds no root)
     spec = dev_spec("steep", {"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})
@@ -126,6 +129,7 @@ def test_without_an_exact_design_the_least_squares_design_is_returned():
     assert not fit.passed and fit.value == pytest.approx(err / np.max(t.radii))
 
 
+@pytest.mark.slow
 def test_least_squares_design_is_a_local_minimum():
     from cko.design.developable import _rings_from_parameters
     from cko.design.surface import TargetSurface
@@ -160,6 +164,7 @@ def test_least_squares_solver_recovers_an_exact_design():
     assert np.allclose(t.radii, exact.radii, rtol=1e-7) and np.allclose(t.h1, exact.h1, rtol=1e-7)
 
 
+@pytest.mark.slow
 def test_cli_least_squares_design_exits_3(tmp_path):
     import subprocess
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(dev_spec("steep", {"radius": "9 - 8*(z/12)**0.3", "z": [0, 12]})))

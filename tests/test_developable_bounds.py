@@ -213,6 +213,7 @@ def test_least_squares_recovers_the_previous_exact_design(spec, n, m):
     assert rec["evaluations"] <= res.nfev + 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec, n, m", [(STEEP, 10, 6), (STEEP, 4, 8)])
 def test_least_squares_best_fit_is_the_previous_one(spec, n, m):
     """No exact design: the best fit lies in a flat valley along the edge of the feasible parameters, and the
@@ -249,6 +250,7 @@ def test_a_search_stopped_at_its_budget_says_so(monkeypatch):
     assert r.to_dict()["solver"]["least_squares"]["converged"] is False
 
 
+@pytest.mark.slow
 def test_the_worst_accepted_developable_spec_is_bounded_in_evaluations():
     """n = layers = 200 (the schema's maxima), no exact developable design: the search stops at its budget,
     min(400, 9600 // 200) = 48 evaluations, one march of the 200 layers per evaluation and per Jacobian."""

@@ -6,6 +6,8 @@ import subprocess
 import numpy as np
 import pytest
 import yaml
+from common import valley_barrier
+from scipy.optimize import brentq
 
 from cko import InfeasibleDesignError, Units, is_valid_unit, solve, stable_states, zero_energy_states
 from cko.design.energy_programming import solve_energy
@@ -46,14 +48,62 @@ def test_figure12_bilayer_collapses_in_order_of_barrier():
     assert len(r.solver["branches"]) >= 2
 
 
+def _flat_state_unit(n, h1, phi1):
+    """``(a, b, beta)`` of the unit with ``c = 1`` and zero-energy states ``(h1, phi1)`` and ``(0, phi_s - phi1)``.
+
+    From the paper alone: (2.13) at both states (``c~ = c``, ``d~ = d``) with ``phi2 = phi_s - phi1``
+    ((2.16), (2.17)) gives ``r R = h1^2 / (2 (cos phi1 + cos(phi1 + 2 pi/n)))`` and
+    ``r^2 + R^2 = 1 - h1^2 + 2 r R cos phi1``; ``d = d~(h1, phi1)`` (then ``d~(0, phi2) = d`` identically),
+    ``beta`` from (2.1), ``a, b`` from (2.3).  One unit per ``phi1``: ``None`` where ``r, R`` are not real.
+    """
+    s = np.sin(np.pi / n)
+    rR = h1 * h1 / (2 * (np.cos(phi1) + np.cos(phi1 + 2 * np.pi / n)))
+    sq = 1 - h1 * h1 + 2 * rR * np.cos(phi1)
+    if rR <= 0 or sq < 2 * rR * (1 - 1e-15):
+        return None
+    plus, minus = np.sqrt(sq + 2 * rR), np.sqrt(max(sq - 2 * rR, 0.0))
+    r, R = (plus - minus) / 2, (plus + minus) / 2
+    a, b = 2 * r * s, 2 * R * s
+    d2 = h1 * h1 + sq - 2 * rR * np.cos(phi1 + 2 * np.pi / n)
+    return a, b, np.arccos((b * b + 1 - d2) / (2 * b))
+
+
+def _cylinder_phi1(n, h1):
+    """``phi1`` of the cylinder (``r = R``, ``r^2 + R^2 = 2 r R``) in the family of :func:`_flat_state_unit`."""
+    return brentq(lambda p: (1 - h1 * h1) * (np.cos(p) + np.cos(p + 2 * np.pi / n)) - h1 * h1 * (1 - np.cos(p)),
+                  1e-9, np.pi / 2 - np.pi / n, xtol=1e-15)
+
+
+def test_the_cylinder_has_the_smallest_barrier_of_its_flat_folding_family():
+    """The claim behind figure 12's trilayer at n = 10: with c = 1, h1 = 0.8, h2 = 0 the barrier falls along
+    the family of units towards the cylinder, its end (brute force on the paper's energy, no cko code)."""
+    n, h1 = 10, 0.8
+    end = _cylinder_phi1(n, h1)
+    a, b, beta = _flat_state_unit(n, h1, end)
+    assert a == pytest.approx(b, rel=1e-6)
+    cylinder = valley_barrier(n, a, b, 1.0, beta)[0]
+    assert _flat_state_unit(n, h1, end + 1e-3) is None                      # past the cylinder: no unit
+    barriers = []
+    for phi1 in np.linspace(0.05, end - 1e-3, 10):
+        a, b, beta = _flat_state_unit(n, h1, phi1)
+        assert is_valid_unit(n, a, b, 1.0, beta)
+        barriers.append(valley_barrier(n, a, b, 1.0, beta, grid=401)[0])
+    assert np.all(np.diff(barriers) < 0) and barriers[-1] > cylinder
+
+
 def test_figure12_trilayer():
     targets = [(0.8, 0.0, 6e-4), (0.6, 0.0, 1e-3), (0.4, 0.0, 2e-3)]
     # With n = 10 the first target is just out of reach: the smallest barrier of a
     # unit with c = 1, h1 = 0.8, h2 = 0 is that of the cylinder (R1 = R2),
-    # 6.054e-4 > 6e-4.  The caption does not state n; the paper's optimiser
-    # minimises (U - target)^2 and would return that nearest design.
-    with pytest.raises(InfeasibleDesignError, match=r"layer 1: barrier 0.0006 is not reachable.*\[0.00060541"):
+    # 6.054e-4 > 6e-4 (derived here from the paper's formulas, and shown the smallest by the test above).
+    # The caption does not state n; the paper's optimiser minimises (U - target)^2 and would return that
+    # nearest design.
+    a, b, beta = _flat_state_unit(10, 0.8, _cylinder_phi1(10, 0.8))
+    cylinder = valley_barrier(10, a, b, 1.0, beta)[0]
+    with pytest.raises(InfeasibleDesignError, match=r"layer 1: barrier 0.0006 is not reachable") as info:
         solve(energy_spec(10, targets))
+    lowest = float(str(info.value).split("achievable barriers: [")[1].split(",")[0])
+    assert lowest == pytest.approx(cylinder, rel=1e-9) and cylinder > 6e-4
     r = solve(energy_spec(8, targets))
     assert r.passed
     assert np.allclose(r.tessellation.barrier, [6e-4, 1e-3, 2e-3], rtol=1e-10)
@@ -99,6 +149,7 @@ def _random_energy_tessellation(rng, n, m, draws=20_000):
             return b, c, beta
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(4))
 def test_closed_loop_random_geometry_is_among_the_branches(seed):
     rng = np.random.default_rng(100 + seed)
@@ -118,6 +169,7 @@ def test_closed_loop_random_geometry_is_among_the_branches(seed):
     assert np.allclose(t.barrier, [x["barrier"] for x in targets], rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_cli_energy_design(tmp_path):
     (tmp_path / "e.yaml").write_text(yaml.safe_dump(energy_spec(10, [(0.6, 0.0, 1e-4), (0.4, 0.0, 5e-4)], "bilayer")))
     p = subprocess.run(["cko", "design", str(tmp_path / "e.yaml"), "--out", str(tmp_path / "o")],

@@ -32,6 +32,7 @@ def listing(d):
     return sorted(p.name for p in d.iterdir())
 
 
+@pytest.mark.slow
 def test_developable_design_gets_pattern_files_and_no_solid(tmp_path):
     d = designed(tmp_path, "fig10a")
     r = run("fabricate", d)
@@ -54,6 +55,7 @@ def test_developable_design_gets_pattern_files_and_no_solid(tmp_path):
     assert ezdxf.readfile(d / "crease_pattern.dxf").header["$INSUNITS"] == 4
 
 
+@pytest.mark.slow
 def test_non_developable_design_gets_a_solid_by_default(tmp_path):
     d = designed(tmp_path, "fig12a")
     r = run("fabricate", d)
@@ -66,6 +68,7 @@ def test_non_developable_design_gets_a_solid_by_default(tmp_path):
     assert "model.stl" in design["fabrication"]["files"]
 
 
+@pytest.mark.slow
 def test_options_from_the_spec_and_the_command_line(tmp_path):
     d = designed(tmp_path, "fig12a", crease="perforated", solid="none")
     assert run("fabricate", d).returncode == 0
@@ -79,6 +82,7 @@ def test_options_from_the_spec_and_the_command_line(tmp_path):
     assert {e.dxf.color for e in doc.modelspace().query('*[layer=="CUT"]')} == {1}
 
 
+@pytest.mark.slow
 def test_several_sheets_then_one_removes_the_stale_files(tmp_path):
     d = designed(tmp_path, "fig8a", solid="none")
     r = run("fabricate", d, "--sheet", "220x160")
@@ -89,6 +93,7 @@ def test_several_sheets_then_one_removes_the_stale_files(tmp_path):
     assert [f for f in listing(d) if f.startswith("crease_pattern")] == ["crease_pattern.dxf"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, needle", [
     (["--scale-mm", "40"], "piece 'sheet' is .* does not fit a 420 x 297 mm sheet"),
     (["--sheet", "big"], "sheet size must be WxH"),
@@ -111,6 +116,7 @@ def test_impossible_requests_exit_2_and_write_nothing(tmp_path, args, needle):
     assert listing(d) == before and (d / "design.json").read_text() == design
 
 
+@pytest.mark.slow
 def test_missing_or_broken_design_json_exits_2(tmp_path):
     r = run("fabricate", tmp_path / "nowhere")
     assert r.returncode == 2 and "design.json not found: run `cko design SPEC" in r.stderr
@@ -122,7 +128,7 @@ def test_missing_or_broken_design_json_exits_2(tmp_path):
 
 def test_a_failed_verification_exits_3_and_moves_nothing_into_place(tmp_path, monkeypatch, capsys):
     import cko.fabrication.exchange.dxf
-    from cko.design.checks import Check
+    from cko.check import Check
 
     d = designed(tmp_path, "fig10a")
     before = listing(d)
@@ -145,4 +151,4 @@ def test_fabricate_api_returns_the_files(tmp_path):
     d = designed(tmp_path, "fig11a", solid="none")
     res = fabricate(d, scale_mm=40.0)
     assert res.passed and {p.split("/")[-1] for p in res.files} >= {"crease_pattern.dxf", "pattern.fold"}
-    assert set(res.seconds) == {"crease pattern", "dxf", "fold", "previews"}
+    assert set(res.seconds) == {"crease pattern", "dxf", "fold", "png"}           # one entry per format written

@@ -3,7 +3,7 @@
 Never a "verification failed" (exit 3), never a traceback, never advice that
 does not work: the advised scale, sheet, kerf or vertex margin is fabricated
 and succeeds, and a little beyond it is refused.  Every numeric option goes
-through one validator (:func:`cko.fabrication.crease_pattern.positive_number`).
+through one validator (:func:`cko.inputs.positive_number`).
 """
 
 import json
@@ -27,8 +27,8 @@ import cko.fabrication.exchange.dxf
 import cko.fabrication.solid.options
 from cko import FabricationError, VerificationError
 from cko.pipeline.cli import main
-from cko.fabrication.crease_pattern import (MAX_LENGTH_MM, MIN_FEATURE_MM, crease_pattern, positive_number, scale_range,
-                                smallest_feature)
+from cko.fabrication.crease_pattern import MIN_FEATURE_MM, crease_pattern, scale_range, smallest_feature
+from cko.inputs import MAX_LENGTH_MM, positive_number
 from cko.fabrication.exchange.dxf import DxfOptions, write_dxf
 from cko.fabrication.fabricate import FabricationOptions, fabricate_design, parse_sheet
 from cko.fabrication.solid import SolidOptions
@@ -96,6 +96,7 @@ def _number(pattern, line):
 
 
 # ---------------------------------------------------------------- 1. a sheet smaller than any piece
+@pytest.mark.slow
 @pytest.mark.parametrize("sheet", ["1x1", "12x12"])
 def test_a_sheet_smaller_than_any_piece_is_refused_with_the_sheet_that_fits(designs, fig10a, sheet):
     line = refused(designs["fig10a"], ["--sheet", sheet], "'sheet_mm'", f"{sheet.replace('x', ' x ')} mm sheet")
@@ -107,6 +108,7 @@ def test_a_sheet_smaller_than_any_piece_is_refused_with_the_sheet_that_fits(desi
 
 
 # ------------------------------------------------------------------------ 2. the real limits
+@pytest.mark.slow
 def test_a_scale_too_small_to_cut_is_refused_with_the_smallest_that_is_not(designs, small):
     line = refused(designs["small"], ["--scale-mm", "1e-9"], "'scale_mm'", "at least")
     lo = _number(r"at least ([0-9.e-]+) mm per unit", line)
@@ -118,17 +120,19 @@ def test_a_scale_too_small_to_cut_is_refused_with_the_smallest_that_is_not(desig
             fabricate_design(small, work, options=FabricationOptions(scale_mm=0.99 * lo, solid="none"))
 
 
+@pytest.mark.slow
 def test_a_scale_beyond_100_m_is_refused(designs):
     refused(designs["small"], ["--scale-mm", "1e12"], "'scale_mm'", "more than 100 m", "at most")
 
 
+@pytest.mark.slow
 def test_a_kerf_too_wide_is_refused_with_the_widest_that_fits(designs, fig10a):
     line = refused(designs["fig10a"], ["--kerf-mm", "10"], "'kerf_mm'", "at most")
     best = _number(r"kerf of at most ([0-9.]+) mm", line)
     assert 0 < best < 10
     cp = crease_pattern(fig10a, scale_mm=5.0)
     with tempfile.TemporaryDirectory() as work:
-        assert all(c.passed for c in write_dxf(cp, f"{work}/a.dxf", options=DxfOptions(kerf_mm=best)))
+        assert all(c.passed for c in write_dxf(cp, f"{work}/a.dxf", options=DxfOptions(kerf_mm=best)).checks)
         with pytest.raises(FabricationError, match="'kerf_mm' = .* is too wide"):
             write_dxf(cp, f"{work}/b.dxf", options=DxfOptions(kerf_mm=1.01 * best))
         assert os.listdir(work) == ["a.dxf"]                              # the refused file was not written
@@ -142,7 +146,7 @@ def test_a_kerf_wider_than_the_shortest_cut_edge_is_refused(fig10a, tmp_path):
         write_dxf(cp, tmp_path / "a.dxf", options=DxfOptions(kerf_mm=1.5 * shortest))
     best = _number(r"at most ([0-9.]+) mm", str(e.value))
     assert best <= shortest and all(c.passed for c in write_dxf(cp, tmp_path / "a.dxf",
-                                                                 options=DxfOptions(kerf_mm=best)))
+                                                                 options=DxfOptions(kerf_mm=best)).checks)
 
 
 def test_perforation_too_long_for_the_shortest_crease_says_which_margin_or_scale_works(small, tmp_path):
@@ -153,9 +157,9 @@ def test_perforation_too_long_for_the_shortest_crease_says_which_margin_or_scale
     margin = _number(r"vertex margin of at most ([0-9.]+) mm", str(e.value))
     scale = _number(r"scale of at least ([0-9.]+) mm per unit", str(e.value))
     assert all(c.passed for c in write_dxf(cp, tmp_path / "a.dxf",
-                                           options=DxfOptions(crease="perforated", vertex_margin_mm=margin)))
+                                           options=DxfOptions(crease="perforated", vertex_margin_mm=margin)).checks)
     cp = crease_pattern(small, scale_mm=scale, sheet_mm=(200, 200))
-    assert all(c.passed for c in write_dxf(cp, tmp_path / "b.dxf", options=opts))
+    assert all(c.passed for c in write_dxf(cp, tmp_path / "b.dxf", options=opts).checks)
 
 
 def test_bridges_narrower_than_the_kerf_are_refused():
@@ -165,6 +169,7 @@ def test_bridges_narrower_than_the_kerf_are_refused():
     DxfOptions(crease="line", bridge_mm=0.3, kerf_mm=0.5)                   # no perforation: no bridges
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, needles", [
     (["--tab-mm", "nan"], ["'tab_mm' must be positive, got nan"]),
     (["--tab-mm", "1e-3"], ["'tab_mm' must be at least 0.1 mm"]),
@@ -178,6 +183,7 @@ def test_absurd_values_are_refused_through_the_cli(designs, args, needles):
 
 
 # ------------------------------------------------------------------ 3. the advice for a piece too big
+@pytest.mark.slow
 def test_the_advised_scale_for_a_piece_too_big_fits_and_a_little_more_does_not(designs):
     d = designs["fig10a"]
     line = refused(d, ["--scale-mm", "9"], "piece 'sheet' is", "does not fit a 420 x 297 mm sheet")
@@ -189,6 +195,7 @@ def test_the_advised_scale_for_a_piece_too_big_fits_and_a_little_more_does_not(d
     assert _number(r"at most ([0-9.]+) mm per unit", again) == advice
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sheet", [(420.0, 297.0), (297.0, 210.0), (100.0, 80.0), (60.0, 200.0)])
 def test_the_advice_is_the_same_from_any_scale_and_exact(fig10a, sheet):
     advice = set()
@@ -266,8 +273,9 @@ def test_options_keep_numbers_as_floats():
 @contextmanager
 def _no_previews():
     """Previews take no option but the scale (fabricated for real by the CLI tests): skip their 0.4 s."""
-    def touch(*args, **kwargs):
-        open(args[1], "w").close()
+    def touch(*args, **kwargs):                   # the smallest file the PNG format's check accepts
+        with open(args[1], "wb") as f:
+            f.write(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + (1).to_bytes(4, "big") * 2)
 
     with mock.patch("cko.fabrication.preview.plot_pattern", touch), mock.patch("cko.fabrication.preview.plot_model", touch):
         yield
@@ -306,6 +314,7 @@ def _fabricate_any(t, fabrication):
         return result
 
 
+@pytest.mark.slow
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                    HealthCheck.function_scoped_fixture])
 @given(st.sampled_from(sorted(PATTERN_OPTIONS)), VALUES, st.booleans())
@@ -318,6 +327,7 @@ def test_any_value_of_a_pattern_option_is_made_or_refused_in_one_line(small, nam
         assert result.options[name] == float(value if name != "scale_mm" or value is not None else 10.0)
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
 @given(st.sampled_from(sorted(SOLID_OPTIONS)), st.one_of(NUMBERS, st.floats(min_value=0.05, max_value=5.0),

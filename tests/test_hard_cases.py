@@ -153,6 +153,7 @@ def test_beta_near_0_and_near_pi(args):
     assert_matches_brute_force(r, args)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, classification", [
     ((3, 0.8, 1.0, 1.5, 1.2), None),
     ((3, 1.0, 2.0, 3.0, 1.3), None),

@@ -113,6 +113,7 @@ def mp_cone(z):
 
 
 # --------------------------------------------------------------------------------- n = 3, 200
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [3, 200])
 @pytest.mark.parametrize("developable", [False, True])
 def test_n_3_and_n_200_designs_are_exact(n, developable):
@@ -517,6 +518,7 @@ def test_second_layer_barrier_near_its_trapezoid_end_is_reachable():
 
 
 # ---------------------------------------------------------------------------------- m = 200
+@pytest.mark.slow
 def test_200_layer_non_developable_hyperboloid_is_exact():
     """Figure 8a with m = 200 layers (h1 = 0.05, 1 - lambda ~ 3e-9).
 
@@ -535,6 +537,7 @@ def test_200_layer_non_developable_hyperboloid_is_exact():
         assert t.barrier[i] == pytest.approx(float(ref["barrier"]) * t.c[i] / t.c[0], rel=1e-6)
 
 
+@pytest.mark.slow
 def test_200_layer_developable_cone_is_exact():
     """Figure 10c cone with m = 200 layers, developable.
 

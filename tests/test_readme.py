@@ -4,9 +4,12 @@ import re
 import subprocess
 from pathlib import Path
 
+import pytest
+
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
 
 
+@pytest.mark.slow
 def test_python_example_runs():
     (block,) = re.findall(r"```python\n(.*?)```", README, flags=re.S)
     scope = {}
@@ -30,6 +33,7 @@ def test_quick_start_commands_are_the_ci_commands():
     assert commands[1] in ci
 
 
+@pytest.mark.slow
 def test_fabrication_example_runs(tmp_path):
     commands = re.findall(r"```bash\n(.*?)\n```", README, flags=re.S)
     (fab,) = [c for c in commands if "cko fabricate" in c]
@@ -53,3 +57,29 @@ def test_every_readme_command_is_run_by_a_test_or_ci():
     known = {install_main, EXAMPLE_RUN, REPORT, SLURM_DRY_RUN, BENCH_QUICK, *fabricate}
     for c in commands:
         assert c in known or c in ci, c
+
+
+def test_the_layout_section_names_every_module_and_folder():
+    root = Path(__file__).resolve().parents[1]
+    layout = README.split("## Layout", 1)[1]
+    missing = []
+    for path in sorted((root / "cko").rglob("*.py")):
+        if f"`{path.name}`" not in layout:
+            missing.append(str(path.relative_to(root)))
+    for folder in sorted(p for p in (root / "cko").iterdir() if (p / "__init__.py").exists()):
+        if f"`{folder.name}/`" not in layout:
+            missing.append(str(folder.relative_to(root)) + "/")
+    for path in sorted((root / "docs").glob("*.md")):
+        if f"`{path.name}`" not in layout:
+            missing.append(str(path.relative_to(root)))
+    assert missing == []
+
+
+def test_the_derivations_cited_in_the_code_are_in_the_repository():
+    root = Path(__file__).resolve().parents[1]
+    model = (root / "docs" / "model.md").read_text()
+    for path in sorted((root / "cko").rglob("*.py")):
+        text = path.read_text()
+        assert "shared/" not in text and "math notes" not in text.lower(), path
+        for reduction in re.findall(r"Reduction (\d)", text):
+            assert f"## Reduction {reduction}" in model, (path, reduction)

@@ -21,7 +21,7 @@ import json
 import numpy as np
 import pytest
 
-from common import PAPER_DESIGNS
+from common import PAPER_DESIGNS, valley_barrier
 from untrusted import assert_refused, run_cko
 
 from cko import analyze_unit
@@ -112,6 +112,7 @@ def test_figure5_at_the_scales_of_the_issue():
         assert_same_analysis(analyze_unit(*_scaled((6, 1.0, 2.0, 5.0, 1.5), s)), r0, s)
 
 
+@pytest.mark.slow
 def test_random_units_analyse_the_same_at_every_scale():
     units = _random_units()
     assert len(units) >= 30
@@ -181,9 +182,10 @@ def _analyze_json(n, a, b, c, beta):
     return json.loads(run.stdout)
 
 
+@pytest.mark.slow
 def test_cli_json_is_scale_free():
     ref = _analyze_json(6, 1.0, 2.0, 5.0, 1.5)
-    assert ref["barrier"] == pytest.approx(0.00111076, rel=1e-5)
+    assert ref["barrier"] == pytest.approx(valley_barrier(6, 1.0, 2.0, 5.0, 1.5)[0], rel=1e-9)   # brute force
     for s in (1e150, 1e-160, 1e-300, 1e299):
         got = _analyze_json(6, 1.0 * s, 2.0 * s, 5.0 * s, 1.5)
         for key in ("classification", "case", "flags"):
@@ -195,6 +197,7 @@ def test_cli_json_is_scale_free():
         assert got["barrier"] == pytest.approx(ref["barrier"], rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", ["6.5", "1e15", "1e300", "nan", "-3", "2", "inf", "10001"])
 def test_cli_refuses_n_that_is_not_an_integer_in_range(n):
     run = run_cko("analyze", "--n", n, "--a", "1", "--b", "2", "--c", "5", "--beta", "1.5")
@@ -256,6 +259,7 @@ def test_surface_design_of_the_issue_at_1e_minus_120():
     assert np.max(r.tessellation.barrier) < 1e-6            # 3e-8 .. 9e-7, not 2e-3 .. 9e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig10c", "fig10a"])
 def test_developable_designs_are_scale_free(name):
     r0 = solve(_scaled_spec(name, 1.0))
@@ -310,6 +314,7 @@ def test_refusals_print_lengths_in_the_specs_unit():
     assert "layer 1: h1^2 - h2^2 = 2.25e-400 exceeds" in msg and "R_i = 5e-201" in msg and "h1 = 1.5e-200" in msg, msg
 
 
+@pytest.mark.slow
 def test_cli_design_far_from_size_one(tmp_path):
     import yaml
 

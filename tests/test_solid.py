@@ -126,6 +126,7 @@ def facet_areas(mesh, scale):
 
 
 # ---------------------------------------------------------------------------- every design, every mode
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", SOLID_MODES)
 @pytest.mark.parametrize("name", sorted(DESIGNS))
 def test_solid_is_a_closed_manifold_of_the_expected_genus_size_and_volume(name, mode):
@@ -264,6 +265,7 @@ def test_truss_genus_is_the_cycle_rank_and_the_radii_are_resolved():
     assert opt.joint_radius_mm == pytest.approx(1.5 * opt.bar_radius_mm)
 
 
+@pytest.mark.slow
 def test_truss_stars_stitch_into_the_union_of_all_parts():
     mesh = mesh_of("energy-bilayer")
     V, E = mesh.vertices * 30.0, mesh.edges
@@ -283,6 +285,7 @@ def test_truss_radius_too_large_is_refused():
         make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="truss", bar_radius_mm=0.5, joint_radius_mm=50.0))
 
 
+@pytest.mark.slow
 def test_truss_bars_of_edges_that_share_no_vertex_must_not_touch():
     # 40 cells, 20 layers at 10 mm: valley creases of neighbouring cells pass within ~0.36 mm
     spec = {"name": "big", "kind": "surface", "n": 40, "layers": 20, "developable": False,
@@ -384,6 +387,7 @@ def test_skin_edges_crossing_on_the_surface_are_cut_away(mode):
     assert np.all(hi >= V.max(0) - 1e-9) and np.all(hi <= V.max(0) + reach + 1e-9)
 
 
+@pytest.mark.slow
 def test_random_energy_designs_never_touch_themselves():
     # random bistable tessellations (n 4..8, 1..4 layers): most have a ring folded the wall's inner side convex,
     # where the skin edges of neighbouring panels cross exactly (seed 1 touched itself in both modes before)
@@ -416,6 +420,7 @@ def _random_prisms(rng, count):
     return base - normal[:, None] * t / 2, base + normal[:, None] * t / 2
 
 
+@pytest.mark.slow
 def test_volume_quadrature_matches_the_exact_union():
     rng = np.random.default_rng(5)
     bottom, top = _random_prisms(rng, 40)
@@ -444,7 +449,7 @@ def test_volume_quadrature_matches_the_exact_union():
 @pytest.mark.parametrize("mode", SOLID_MODES)
 def test_stl_is_written_in_mm_reread_and_closed(tmp_path, mode):
     solid, _ = solid_of("energy-bilayer", mode)
-    paths = write_solid(solid, tmp_path, stem="part")
+    paths = write_solid(solid, tmp_path, stem="part").paths
     assert paths[0] == os.path.join(tmp_path, "part.stl")
     assert can_write_3mf()                                   # lxml and networkx are dependencies
     assert sorted(os.listdir(tmp_path)) == ["part.3mf", "part.stl"] and len(paths) == 2

@@ -81,6 +81,7 @@ def test_a_shell_thicker_than_the_tube_is_refused_with_a_thickness_and_a_scale_t
 SHELL_DESIGNS = [*PAPER_DESIGNS, "small", "bistable", "random-11", "random-17", "random-23", "random-42"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SHELL_DESIGNS)
 def test_every_shell_thickness_up_to_the_limit_is_built_and_verified(name):
     # random-11, -23: n = 3, the panels reach the tube's axis first; the others: panels that share no vertex
@@ -137,6 +138,7 @@ def _designs_fabricated_by_the_tests():
     return out
 
 
+@pytest.mark.slow
 def test_the_default_thickness_fits_every_design_the_tests_fabricate():
     meshes = [(facet_mesh(cko.solve(spec).tessellation), scale) for spec, scale in _designs_fabricated_by_the_tests()]
     for seed in range(8):                                          # test_solid's random energy designs

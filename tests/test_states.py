@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
@@ -163,8 +163,10 @@ def _well_separated(u, s, grid=241):
     return True
 
 
+@pytest.mark.slow
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 @given(valid_units())
+@example((4, 1.0, 1.0, 1.0, 0.001))      # a = b and a near-zero valley: c~ = 0 at phi = 0 (found by hypothesis)
 def test_stable_states_equal_independently_found_local_minima(args):
     n, a, b, c, beta = args
     u = Units(*args)

@@ -91,6 +91,7 @@ FAB_OPTIONS = {
 }
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
 @given(st.dictionaries(st.sampled_from(sorted(FAB_OPTIONS)), st.none(), max_size=4).flatmap(

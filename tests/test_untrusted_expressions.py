@@ -73,6 +73,7 @@ HOSTILE = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("field, text, needle", HOSTILE, ids=lambda v: repr(v)[:30])
 def test_hostile_expressions_are_refused_in_one_line_by_the_cli(tmp_path, field, text, needle):
     surface = {field: text, "z": [0, 2]}
@@ -130,6 +131,7 @@ def test_non_finite_or_non_positive_radii_are_one_spec_error_without_warnings(su
     assert str(info.value).startswith("design 'x': surface")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("surface", BAD_VALUES[:6:2] + BAD_VALUES[-3:-1], ids=lambda s: next(iter(s.values())))
 def test_non_finite_radii_give_one_line_in_the_cli(tmp_path, surface):
     refused(tmp_path, surface, "surface")
@@ -172,6 +174,7 @@ def test_bad_profile_rows_name_the_line_never_the_content(tmp_path, content, nee
     assert_marker_nowhere(run, tmp_path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("content, needle", [
     ("", "no header line z,radius"),
     ("\n\n# only a comment\n", "no header line z,radius"),
@@ -198,6 +201,7 @@ def test_a_latin1_profile_is_refused_without_its_content(tmp_path):
     assert_marker_nowhere(run, tmp_path)
 
 
+@pytest.mark.slow
 def test_special_files_as_profile_are_refused_without_hanging(tmp_path):
     fifo = tmp_path / "fifo.csv"
     os.mkfifo(fifo)                                     # nobody writes: an open() would block forever
@@ -212,6 +216,7 @@ def test_special_files_as_profile_are_refused_without_hanging(tmp_path):
         assert run.seconds < 30
 
 
+@pytest.mark.slow
 def test_a_relative_profile_path_resolves_next_to_the_spec_not_the_working_directory(tmp_path):
     spec_dir, elsewhere = tmp_path / "specs", tmp_path / "cwd"
     spec_dir.mkdir()

@@ -100,6 +100,7 @@ def assert_records_true(d):
 
 
 # ---------------------------------------------------------------------- 1. never removes what it did not make
+@pytest.mark.slow
 def test_fabricate_removes_only_its_own_earlier_outputs(templates, tree):
     d = _copy(templates, "a", tree / "d")
     (d / "notes.txt").write_text("the user's")
@@ -127,6 +128,7 @@ def test_fabricate_removes_only_its_own_earlier_outputs(templates, tree):
 
 
 # ---------------------------------------------------------------------- 2. stale outputs of another design
+@pytest.mark.slow
 def test_a_second_design_in_the_directory_leaves_no_outputs_of_the_first(templates, tree):
     _, specs = templates
     d = tree / "r"
@@ -155,6 +157,7 @@ def _assert_check_failed(r):
     assert "nothing moved into place" in lines[-1]
 
 
+@pytest.mark.slow
 def test_a_failed_crease_pattern_check_exits_3_with_nothing_moved(templates, tree):
     d = _copy(templates, "b", tree / "d")
     before = snapshot(tree)
@@ -171,14 +174,15 @@ def test_a_failed_crease_pattern_check_exits_3_with_nothing_moved(templates, tre
 
 
 def test_every_failed_check_blocks_the_move(templates, tree, monkeypatch):
-    import cko.fabrication.fabricate
-    from cko.design.checks import Check
+    import cko.fabrication.exchange.fold
+    from cko.check import Check
+    from cko.fabrication.exchange.formats import Written
 
     d = _copy(templates, "a", tree / "d")
     before = snapshot(tree)
-    real = cko.fabrication.fabricate.write_fold
-    monkeypatch.setattr(cko.fabrication.fabricate, "write_fold",                       # the last check of a run fails
-                        lambda *a, **k: (real(*a, **k), Check("forced FOLD failure", False, 1, 0))[1])
+    real = cko.fabrication.exchange.fold.write_fold
+    monkeypatch.setattr(cko.fabrication.exchange.fold, "write_fold",                   # the last check of a run fails
+                        lambda *a, **k: Written(real(*a, **k).paths, [Check("forced FOLD failure", False, 1, 0)]))
     with pytest.raises(VerificationError, match="forced FOLD failure.*nothing moved into place") as exc:
         fabricate(d, solid="none")
     assert any(not c.passed for c in exc.value.checks)
@@ -187,6 +191,7 @@ def test_every_failed_check_blocks_the_move(templates, tree, monkeypatch):
 
 
 # ---------------------------------------------------------------------- 4. own temporaries, one writer at a time
+@pytest.mark.slow
 def test_look_alike_user_files_survive_and_cko_temporaries_go(templates, tree):
     d = _copy(templates, "a", tree / "d")
     user = [".design.20240101.json", ".model.abcdefgh.stl", ".fabricate-abcdefgh", ".cko-tmp"]
@@ -207,6 +212,7 @@ def test_look_alike_user_files_survive_and_cko_temporaries_go(templates, tree):
     assert_unchanged(before, tree, inside="d")
 
 
+@pytest.mark.slow
 def test_a_locked_directory_is_refused_busy(templates, tree):
     d = _copy(templates, "a", tree / "d")
     (d / ".cko-tmp.abcdefgh.design.json").write_text("a running writer's")
@@ -235,6 +241,7 @@ def _start_fabricate(d):
                             stderr=subprocess.PIPE, text=True, env=env, preexec_fn=_limits(MEMORY_LIMIT_MB))
 
 
+@pytest.mark.slow
 def test_two_fabricate_runs_at_once_the_second_is_refused(templates, tree):
     d = _copy(templates, "a", tree / "d")                                   # with a solid: a second or two
     first = _start_fabricate(d)
@@ -254,6 +261,7 @@ def test_two_fabricate_runs_at_once_the_second_is_refused(templates, tree):
 
 
 # ---------------------------------------------------------------------- 7. a killed run leaves nothing under a final name
+@pytest.mark.slow
 def test_a_killed_run_leaves_only_temporaries_the_next_run_removes(templates, tree):
     d = _copy(templates, "a", tree / "d")
     design = (d / "design.json").read_text()
@@ -319,6 +327,7 @@ MUTATIONS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(MUTATIONS))
 def test_an_inconsistent_design_json_is_refused_naming_the_field(templates, tree, case):
     mutate, *needles = MUTATIONS[case]
@@ -345,6 +354,7 @@ def test_the_range_of_n_is_the_schema_s(templates, tree, monkeypatch):
         fabricate(d)
 
 
+@pytest.mark.slow
 def test_a_check_measured_as_infinity_by_an_earlier_cko_is_read_as_null(templates, tree):
     d = _copy(templates, "a", tree / "d")
     doc = _read(d / "design.json")
@@ -355,6 +365,7 @@ def test_a_check_measured_as_infinity_by_an_earlier_cko_is_read_as_null(template
     assert again["checks"][0]["value"] is None
 
 
+@pytest.mark.slow
 def test_the_batch_entry_keeps_one_true_record(templates, tree):
     import threading
 
@@ -432,6 +443,7 @@ BROKEN = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(BROKEN))
 def test_a_malformed_design_json_is_one_line_exit_2(templates, tree, case):
     breakit, *needles = BROKEN[case]
@@ -443,6 +455,7 @@ def test_a_malformed_design_json_is_one_line_exit_2(templates, tree, case):
     assert not [x for x in os.listdir(d) if TEMPORARY.search(x)]           # (design.json is broken on purpose)
 
 
+@pytest.mark.slow
 def test_dir_missing_or_a_file_is_one_line_exit_2(tree):
     before = snapshot(tree)
     assert_refused(run_cko("fabricate", tree / "nowhere"), EXIT_INVALID, "design.json not found")
@@ -450,6 +463,7 @@ def test_dir_missing_or_a_file_is_one_line_exit_2(tree):
     assert_unchanged(before, tree)
 
 
+@pytest.mark.slow
 def test_design_out_an_existing_file_is_one_line_exit_2(templates, tree):
     before = snapshot(tree)
     line = assert_refused(run_cko("design", templates[1]["a"], "--out", tree / "victim.txt"), EXIT_INVALID)
@@ -493,6 +507,7 @@ def _read_only(path):
     os.chmod(path, 0o555)
 
 
+@pytest.mark.slow
 def test_read_only_directories_are_one_line_exit_2(templates, tree):
     d = _copy(templates, "a", tree / "d")
     ro = tree / "ro"
@@ -555,6 +570,7 @@ def mutation_template(templates):
     return templates[0] / "a", doc, geometry, others
 
 
+@pytest.mark.slow
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                   HealthCheck.too_slow])
 @given(data=st.data())

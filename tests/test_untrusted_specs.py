@@ -30,7 +30,8 @@ from untrusted import EXIT_INVALID, assert_refused, assert_unchanged, run_cko, s
 from cko import SpecError, solve
 from cko.pipeline.catalog import RESERVED, catalog_specs, load_catalogs
 from cko.inputs import LIMITS, MAX_DEPTH
-from cko.design.spec import NAME_MAX, NAME_RE, load_spec, schema, validate_spec
+from cko.design.spec import load_spec, schema, validate_spec
+from cko.inputs import NAME_MAX, NAME_RE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -161,6 +162,7 @@ def test_specs_and_catalogs_not_in_utf8_are_refused_in_one_line(tmp_path, encodi
 
 
 # ----------------------------------------------------- 2. echoes are truncated
+@pytest.mark.slow
 def test_a_huge_string_field_is_never_echoed_whole(tmp_path):
     huge = "A" * 900_000                                   # under the 1 MiB spec limit
     for field in ("name", "kind", "n"):
@@ -193,6 +195,7 @@ def test_nan_and_inf_anywhere_are_invalid_naming_the_field(mutate, field, reason
         validate_spec(spec)
 
 
+@pytest.mark.slow
 def test_nan_and_inf_in_a_spec_file_exit_2(tmp_path):
     design_refused(tmp_path, "name: x\nkind: surface\nn: 6\nlayers: 3\nsurface: {radius: '2', z: [0, .nan]}\n",
                    "design 'x': field 'surface.z[1]': nan is not a finite number")
@@ -272,6 +275,7 @@ def test_malformed_catalogs_are_refused_in_one_line_by_the_library(data, needle)
     assert needle in str(info.value) and "\n" not in str(info.value)
 
 
+@pytest.mark.slow
 def test_the_workflow_loads_catalogs_with_the_library(tmp_path, monkeypatch):
     """``snakemake -n`` refuses what cko.pipeline.catalog refuses, with its one-line message, in bounded time."""
     d = copy_workflow(tmp_path)
@@ -300,6 +304,7 @@ def test_the_workflow_loads_catalogs_with_the_library(tmp_path, monkeypatch):
 
 
 # -------------------------------------------------- 6. relative profile paths
+@pytest.mark.slow
 def test_a_relative_profile_resolves_next_to_its_catalog_or_spec(tmp_path, monkeypatch):
     folder, elsewhere = tmp_path / "catalogs", tmp_path / "cwd"
     folder.mkdir()

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 import trimesh
 import yaml
+from common import valley_barrier
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = "config/catalogs/example.yaml"
@@ -50,6 +51,7 @@ def example_run(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_example_catalog_summary(example_run):
     d = example_run
     rows = {r["design"]: r for r in csv.DictReader(open(d / "outputs/summary.csv"))}
@@ -65,6 +67,7 @@ def test_example_catalog_summary(example_run):
             assert (d / "outputs" / r["design"] / f).is_file(), (r["design"], f)
 
 
+@pytest.mark.slow
 def test_example_catalog_files_are_valid(example_run):
     out = example_run / "outputs"
     # design.json: the solved geometry with its checks
@@ -90,7 +93,7 @@ def test_example_catalog_files_are_valid(example_run):
                        np.linalg.norm(solid[e[:, 0]] - solid[e[:, 1]], axis=1), rtol=1e-9)
     # units: analysis only, no fabrication files
     unit = json.loads((out / "unit-fig5/analysis.json").read_text())
-    assert unit["barrier"] == pytest.approx(0.00111076, rel=1e-5)
+    assert unit["barrier"] == pytest.approx(valley_barrier(6, 1, 2, 5, 1.5)[0], rel=1e-9)   # brute force, (2.2)
     assert sorted(p.name for p in (out / "unit-fig5").iterdir()) == ["analysis.json", "landscape.png"]
     # the infeasible design: a record and placeholders, nothing else
     assert sorted(p.name for p in (out / "unreachable").iterdir()) == ["design.json", "fabrication.json",
@@ -114,6 +117,7 @@ class _Links(HTMLParser):
             self.rows += 1
 
 
+@pytest.mark.slow
 def test_summary_page_links_and_thumbnails_resolve(example_run):
     out = example_run / "outputs"
     page = (out / "summary.html").read_text()
@@ -128,6 +132,7 @@ def test_summary_page_links_and_thumbnails_resolve(example_run):
     assert "1</b> infeasible" in page and "4</b> ok" in page
 
 
+@pytest.mark.slow
 def test_report(example_run):
     p = snakemake(example_run, *REPORT.split()[1:], "--config", f"catalog={EXAMPLE}")
     assert p.returncode == 0, p.stderr[-3000:]
@@ -135,16 +140,19 @@ def test_report(example_run):
     assert len(html) > 100_000 and "Crease patterns" in html
 
 
+@pytest.mark.slow
 def test_rerun_has_nothing_to_do(example_run):
     p = snakemake(example_run, *EXAMPLE_RUN.split()[1:], "--dry-run")
     assert p.returncode == 0 and "Nothing to be done" in p.stdout + p.stderr
 
 
+@pytest.mark.slow
 def test_lint_reports_nothing():
     p = snakemake(ROOT, "--lint")
     assert p.returncode == 0 and "Congratulations, your workflow is in a good condition!" in p.stdout + p.stderr
 
 
+@pytest.mark.slow
 def test_main_job_runs_the_paper_catalog(tmp_path):
     d = copy_project(tmp_path)
     p = snakemake(d, *MAIN_JOB.split()[1:])
@@ -163,6 +171,7 @@ def test_main_job_runs_the_paper_catalog(tmp_path):
     assert len(list((d / "outputs/figures").glob("*.png"))) == 4
 
 
+@pytest.mark.slow
 def test_slurm_profile_dry_run(tmp_path):
     d = copy_project(tmp_path)
     p = snakemake(d, *SLURM_DRY_RUN.split()[1:])
@@ -170,6 +179,7 @@ def test_slurm_profile_dry_run(tmp_path):
     assert "fabricate_design" in p.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("entry, needle", [
     ({"kind": "surface", "n": 8, "layers": "six", "surface": {"radius": "2", "z": [0, 1]}},
      r"design 'bad': field 'layers': 'six' is not of type 'integer'"),
@@ -188,6 +198,7 @@ def test_invalid_entries_are_refused_before_any_job_runs(tmp_path, entry, needle
     assert not (d / "outputs").exists() or not any((d / "outputs").rglob("*.json"))
 
 
+@pytest.mark.slow
 def test_malformed_catalog_and_config_are_refused(tmp_path):
     d = copy_project(tmp_path)
     (d / "c.yaml").write_text("designs: [1, 2]\n")
@@ -199,6 +210,7 @@ def test_malformed_catalog_and_config_are_refused(tmp_path):
     assert p.returncode != 0 and "figures" in p.stderr + p.stdout
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_leaves_no_complete_looking_file(tmp_path):
     """Kill the whole run (snakemake and its job) in the middle of a fabrication job, then rerun."""
     import os
@@ -210,15 +222,17 @@ def test_an_interrupted_run_leaves_no_complete_looking_file(tmp_path):
     (d / "c.yaml").write_text(yaml.safe_dump(big))
     args = ["snakemake", "--cores", "1", "--config", "catalog=c.yaml", "figures=False"]
     proc = subprocess.Popen(args, cwd=d, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    log = d / "outputs/logs/fabricate_design/big.log"
-    deadline = time.time() + 120
-    while not log.exists() and time.time() < deadline:
-        time.sleep(0.1)
-    assert log.exists()
-    time.sleep(1.0)                                   # inside the job (it takes several seconds)
+    out = d / "outputs/big"
+    # inside the job: its work directory holds a first output, not yet moved into place (the other formats
+    # and a truss of 800 cells are still to come: the job is far from done)
+    written = lambda: list(out.glob(".cko-tmp.*.fabricate/*"))  # noqa: E731
+    deadline = time.monotonic() + 300                 # a bound on a hung run, not a timing assumption
+    while not written() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert written(), "the fabrication job never wrote into its work directory"
     os.killpg(proc.pid, signal.SIGKILL)               # like a power cut: nobody cleans up
     proc.wait(timeout=30)
-    out = d / "outputs/big"
+    assert written()                                  # killed inside the job: its work directory is left over
     json.loads((out / "design.json").read_text())     # the finished job's output is complete
     finals = ("fabrication.json", "pattern.png", "model.png", "model.stl", "crease_pattern.dxf", "pattern.fold")
     assert not [f for f in finals if (out / f).exists()]          # nothing of the killed job under a final name

@@ -89,9 +89,9 @@ def _size(m, n, developable, repeat, out):
     for style in ("line", "perforated"):
         opts = DxfOptions(crease=style)
         add(f"DXF ({style} creases)", lambda: [c for s in range(cp.sheets) for c in
-                                               write_dxf(cp, os.path.join(out, f"s{s}.dxf"), sheet=s, options=opts)],
+                                               write_dxf(cp, os.path.join(out, f"s{s}.dxf"), sheet=s, options=opts).checks],
             lambda r: r)
-    add("FOLD", lambda: [write_fold(fold_document(cp, t), os.path.join(out, "p.fold"))], lambda r: r)
+    add("FOLD", lambda: write_fold(fold_document(cp, t), os.path.join(out, "p.fold")).checks, lambda r: r)
     add("previews (pattern.png, model.png)", lambda: (plot_pattern(cp, os.path.join(out, "p.png")),
                                                       plot_model(t, os.path.join(out, "m.png"), scale_mm=scale)))
     mesh = facet_mesh(t)

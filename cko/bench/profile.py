@@ -35,6 +35,7 @@ import sys
 import tempfile
 import time
 from collections import Counter, defaultdict
+from dataclasses import dataclass
 
 from .problems import FIG8A, surface_spec
 from .records import Record, Section, machine_info
@@ -111,8 +112,8 @@ SECTIONS = [
     ("crease pattern", "crease pattern", "crease pattern (shared)"),
     ("DXF", "DXF write", "crease_pattern.dxf"),
     ("FOLD", "FOLD (document, write, re-read)", "pattern.fold"),
-    ("previews", "previews: matplotlib import, other", "pattern.png + model.png"),
-    ("solid", "solid: other (volume bound, trimesh)", "model.stl + model.3mf"),
+    ("PNG", "previews: matplotlib import, other", "pattern.png + model.png"),
+    ("STL", "solid: other (volume bound, trimesh)", "model.stl + model.3mf"),
 ]
 
 #: Stage order of the report (pipeline order).
@@ -174,6 +175,8 @@ class GeometryInstrument:
         self.seconds = defaultdict(float)
         self.counts = defaultdict(Counter)
         self._stack = []
+        #: progress messages no prefix of SECTIONS matched (an output renamed without updating SECTIONS)
+        self.unmatched = []
 
     # frames: [label, output, segment start, child time in segment, start]
     def _output(self):
@@ -207,10 +210,10 @@ class GeometryInstrument:
         f = self._stack[-1]
         now = time.perf_counter()
         self.seconds[f[0]] += now - f[2] - f[3]
-        label, output = msg, msg
-        for prefix, lab, out in SECTIONS:
-            if msg.startswith(prefix):
-                label, output = lab, out
+        match = [(lab, out) for prefix, lab, out in SECTIONS if msg.startswith(prefix)]
+        label, output = match[0] if len(match) == 1 else (msg, msg)
+        if len(match) != 1:
+            self.unmatched.append(msg)  # a renamed output, measured under no stage: the profile refuses it
         f[0], f[1], f[2], f[3] = label, output, now, 0.0
 
     def totals(self):
@@ -245,6 +248,13 @@ def instrumented():
     Every reference to a wrapped function in the loaded ``cko`` modules is
     replaced (modules import functions by name), class attributes on their
     class; everything is restored on exit.
+
+    Raises
+    ------
+    AttributeError
+        A builder of :data:`BUILDERS` or a stage of :data:`STAGES` does not
+        exist (renamed): counting nothing would report "builds only what it
+        uses" without measuring.
     """
     import cko.fabrication.fabricate  # noqa: F401  (load every module whose functions are wrapped)
     import cko.fabrication.preview  # noqa: F401
@@ -260,8 +270,10 @@ def instrumented():
     try:
         for (path, attr), how in specs.items():
             owner = _resolve(path)
-            if not hasattr(owner, attr):                  # not in this version of cko: nothing to count
-                continue
+            if not hasattr(owner, attr):                  # renamed or removed: a count of 0 would be a false pass
+                kind = "geometry builder" if "count" in how else "stage"
+                raise AttributeError(f"cko.bench.profile: the {kind} {path}.{attr} it counts does not exist; "
+                                     "update BUILDERS / STAGES to the new name")
             raw = owner.__dict__[attr] if isinstance(owner, type) and attr in owner.__dict__ else getattr(owner, attr)
             wrapped = _wrap(raw, inst, how.get("count"), how.get("stage"))
             if isinstance(owner, type) and not isinstance(raw, (staticmethod, classmethod)) \
@@ -310,6 +322,9 @@ def _run(case, work, inst):
     extra = {} if case["sheet_mm"] is None else {"sheet_mm": case["sheet_mm"]}
     fab = fabricate(work, scale_mm=case["scale_mm"], progress=inst.progress, **extra)
     total = time.perf_counter() - t0
+    if inst.unmatched:
+        raise RuntimeError(f"cko.bench.profile: fabricate's progress message(s) {inst.unmatched} match no prefix "
+                           "of SECTIONS: update SECTIONS, or the profile would measure them under no stage")
     failed = [c.name for c in list(result.checks) + list(fab.checks) if not c.passed]
     return total, fab, failed
 
@@ -407,6 +422,68 @@ def profile_section(out_dir: str, quick: bool = False, progress=None) -> Section
     if progress:
         progress(f"profile: cko design + cko fabricate, {m} x {n}, plain and under cProfile")
     imports = _import_libraries()
+    run = _profile_runs(case, quick, imports)
+    stats = _write_profile(run.prof, out_dir)
+    records = _records(run)
+    png = os.path.join(out_dir, "profile_stages.png")
+    _plot(png, run.stages, run.pinst.seconds, f"cko design + cko fabricate, {run.size}, {case['scale_mm']:g} mm "
+                                              f"per unit: {run.total:.2f} s")
+    md, ok = _markdown(run, stats, png)
+    total = run.total
+    top = sorted(run.stages, key=lambda sv: -sv[1])[:3]
+    headline = (f"Profile of `cko design` + `cko fabricate` at {run.size}: {total:.2f} s in all; the largest stages "
+                + ", ".join(f"{s} {v:.2f} s ({100 * v / total:.0f} %)" for s, v in top) + "; "
+                + ("no output builds geometry it does not use." if ok else
+                   "some output builds geometry it does not use."))
+    return Section(title=TITLE, records=records, markdown="\n".join(md), figures=[png], headlines=[headline])
+
+
+@dataclass
+class _Profile:
+    """The two runs of :func:`profile_section`, plain and under cProfile, and what they ran."""
+
+    case: dict                   # FULL or QUICK
+    quick: bool
+    imports: float               # s: the libraries' imports, before the runs
+    inst: GeometryInstrument     # the plain run's stage times and geometry counts
+    total: float                 # s: the plain run
+    files: list                  # base names of the files it made
+    failed: list                 # names of its failed checks
+    pinst: GeometryInstrument    # the run under cProfile
+    ptotal: float                # s: the run under cProfile
+    prof: cProfile.Profile
+
+    @property
+    def sizes(self):
+        return {"m": self.case["spec"]["layers"], "n": self.case["spec"]["n"]}
+
+    @property
+    def size(self):
+        return "{m} x {n}".format(**self.sizes)
+
+    @property
+    def problem(self):
+        return PROBLEM if not self.quick else f"fig 8a hyperboloid {self.size}"
+
+    @property
+    def sheet(self):
+        return "A3 (default)" if self.case["sheet_mm"] is None else "{:g} x {:g} mm".format(*self.case["sheet_mm"])
+
+    @functools.cached_property
+    def stages(self):
+        """``(stage, seconds)`` of the plain run, the stages of :data:`ORDER` first, in that order."""
+        stages = [(s, self.inst.seconds[s]) for s in ORDER if s in self.inst.seconds]
+        stages += [(s, v) for s, v in self.inst.seconds.items() if s not in ORDER]
+        return stages
+
+    @property
+    def attributed(self):
+        """Seconds of the plain run spent in the stages."""
+        return sum(v for _, v in self.stages)
+
+
+def _profile_runs(case, quick, imports):
+    """Run ``case`` (:func:`_run`) plainly, then under cProfile, in a temporary directory: a :class:`_Profile`."""
     with tempfile.TemporaryDirectory(prefix="cko-profile-") as tmp:
         with instrumented() as inst:
             total, fab, failed = _run(case, os.path.join(tmp, "plain"), inst)
@@ -418,68 +495,74 @@ def profile_section(out_dir: str, quick: bool = False, progress=None) -> Section
             finally:
                 prof.disable()
         files = sorted(os.path.basename(p) for p in fab.files)
+    return _Profile(case, quick, imports, inst, total, files, failed, pinst, ptotal, prof)
+
+
+def _write_profile(prof, out_dir):
+    """Write ``profile.pstats`` and ``profile.txt`` (top 60 by cumulative time) into ``out_dir``; the stats."""
     stats = pstats.Stats(prof)
     stats.dump_stats(os.path.join(out_dir, "profile.pstats"))
     buf = io.StringIO()
     pstats.Stats(prof, stream=buf).sort_stats("cumulative").print_stats(60)
     with open(os.path.join(out_dir, "profile.txt"), "w") as f:
         f.write(buf.getvalue())
+    return stats
 
-    stages = [(s, inst.seconds[s]) for s in ORDER if s in inst.seconds]
-    stages += [(s, v) for s, v in inst.seconds.items() if s not in ORDER]
-    attributed = sum(v for _, v in stages)
-    size = f"{m} x {n}"
-    where = (f"{size} (quick mode: the full profile is 20 x 40)" if quick else size)
-    sheet = "A3 (default)" if case["sheet_mm"] is None else "{:g} x {:g} mm".format(*case["sheet_mm"])
-    records = []
+
+def _stage_outputs():
+    """Stage label -> the output it makes (``design.json``, ``DXF``, ...)."""
     stage_output = {lab: out for _, _, lab, out in STAGES if out}
     stage_output.update({lab: out for _, lab, out in SECTIONS})
     stage_output.update({"spec + solve": "design.json", "checks": "design.json", "design.json write": "design.json"})
     stage_output.update(SHOWN_OUTPUT)
-    for s, v in stages:
-        records.append(Record(section="profile", problem=PROBLEM if not quick else f"fig 8a hyperboloid {size}",
-                              method=s, sizes={"m": m, "n": n}, seconds=v, runs=[v], error=None,
-                              error_definition="", extra={"share": v / total, "seconds_under_cprofile":
-                                                          pinst.seconds.get(s, 0.0),
-                                                          "output": stage_output.get(s, "")}))
-    records.append(Record(section="profile", problem=PROBLEM if not quick else f"fig 8a hyperboloid {size}",
-                          method="total", sizes={"m": m, "n": n}, seconds=total, runs=[total], error=None,
-                          error_definition="", extra={"seconds_under_cprofile": ptotal, "attributed": attributed,
-                                                      "imports_seconds": imports, "quick": quick,
-                                                      "scale_mm": case["scale_mm"], "sheet": sheet,
-                                                      "files": files, "failed_checks": failed,
-                                                      "geometry_calls": {o: dict(c) for o, c in inst.counts.items()},
-                                                      "machine": machine_info()}))
-    png = os.path.join(out_dir, "profile_stages.png")
-    _plot(png, stages, pinst.seconds, f"cko design + cko fabricate, {size}, {case['scale_mm']:g} mm per unit: "
-                                      f"{total:.2f} s")
+    return stage_output
 
+
+def _records(run):
+    """One :class:`Record` per stage of ``run`` (a :class:`_Profile`) and one for the total."""
+    stage_output = _stage_outputs()
+    total = run.total
+    records = []
+    for s, v in run.stages:
+        records.append(Record(section="profile", problem=run.problem,
+                              method=s, sizes=run.sizes, seconds=v, runs=[v], error=None,
+                              error_definition="", extra={"share": v / total, "seconds_under_cprofile":
+                                                          run.pinst.seconds.get(s, 0.0),
+                                                          "output": stage_output.get(s, "")}))
+    records.append(Record(section="profile", problem=run.problem,
+                          method="total", sizes=run.sizes, seconds=total, runs=[total], error=None,
+                          error_definition="", extra={"seconds_under_cprofile": run.ptotal,
+                                                      "attributed": run.attributed,
+                                                      "imports_seconds": run.imports, "quick": run.quick,
+                                                      "scale_mm": run.case["scale_mm"], "sheet": run.sheet,
+                                                      "files": run.files, "failed_checks": run.failed,
+                                                      "geometry_calls": {o: dict(c) for o, c in run.inst.counts.items()},
+                                                      "machine": machine_info()}))
+    return records
+
+
+def _markdown(run, stats, png):
+    """The section's markdown lines (the run, its stage times, the top functions, the geometry each output
+    builds) and whether every output builds only what it uses."""
+    case, total, ptotal, attributed = run.case, run.total, run.ptotal, run.attributed
+    where = (f"{run.size} (quick mode: the full profile is 20 x 40)" if run.quick else run.size)
     md = [f"## {TITLE}", ""]
     md.append(f"Profiled size: **{where}** layers x cells (figure 8(a) hyperboloid, non-developable), "
               f"fabricated at {case['scale_mm']:g} mm per unit with the default options (line creases, shell "
-              f"solid) on a {sheet} sheet: `cko.solve(spec)`, `design.json` written as `cko design` writes it, "
+              f"solid) on a {run.sheet} sheet: `cko.solve(spec)`, `design.json` written as `cko design` writes it, "
               f"then `cko.fabrication.fabricate.fabricate(dir, scale_mm={case['scale_mm']:g})`. Files made: "
-              f"{', '.join(files)}. "
-              + ("Every check passed." if not failed else f"Failed checks: {'; '.join(failed)}."))
+              f"{', '.join(run.files)}. "
+              + ("Every check passed." if not run.failed else f"Failed checks: {'; '.join(run.failed)}."))
     md.append("")
     md.append(f"Total wall time {total:.2f} s (plain run; {ptotal:.2f} s under cProfile); the stages below "
               f"account for {attributed:.2f} s ({100 * attributed / total:.1f} %). Imports of the libraries "
-              f"(matplotlib, ezdxf, trimesh, manifold3d), paid once per process before the runs: {imports:.2f} s. "
-              "Times are exclusive (a stage excludes the stages it calls); the facet mesh is timed wherever it is "
-              "built.")
-    md += ["", "| stage | output | seconds | share | seconds under cProfile |", "|---|---|---:|---:|---:|"]
-    for s, v in stages:
-        md.append(f"| {s} | {stage_output.get(s, '')} | {v:.3f} | {100 * v / total:.1f} % | "
-                  f"{pinst.seconds.get(s, 0.0):.3f} |")
-    md.append(f"| **total** | | **{total:.3f}** | 100 % | {ptotal:.3f} |")
+              f"(matplotlib, ezdxf, trimesh, manifold3d), paid once per process before the runs: "
+              f"{run.imports:.2f} s. Times are exclusive (a stage excludes the stages it calls); the facet mesh is "
+              "timed wherever it is built.")
+    md += _stage_table(run)
     md += ["", f"![stage times]({os.path.basename(png)})", ""]
-    for key, what in (("cumulative", "cumulative"), ("tottime", "own")):
-        md += [f"Top 15 functions by {what} time (cProfile run):", "",
-               "| function | calls | own s | cumulative s |", "|---|---:|---:|---:|"]
-        for func, nc, tt, ct in _top(stats, key):
-            md.append(f"| `{_short(func)}` | {nc} | {tt:.3f} | {ct:.3f} |")
-        md.append("")
-    table, ok = _geometry_table(inst.counts)
+    md += _top_functions(stats)
+    table, ok = _geometry_table(run.inst.counts)
     md += ["Output -> geometry it builds: calls of each geometry builder during the plain run, counted by "
            "wrapping the builders and attributed to the output being made (the crease pattern is shared by the "
            "DXF, the FOLD file and pattern.png; later outputs reuse what earlier ones built, so they build "
@@ -487,12 +570,31 @@ def profile_section(out_dir: str, quick: bool = False, progress=None) -> Section
            "(`cko.bench.profile.ALLOWED`).", "", table, "",
            ("No output builds geometry it does not use." if ok else
             "**Some output builds geometry it does not use** (see the verdicts)."), ""]
-    top = sorted(stages, key=lambda sv: -sv[1])[:3]
-    headline = (f"Profile of `cko design` + `cko fabricate` at {size}: {total:.2f} s in all; the largest stages "
-                + ", ".join(f"{s} {v:.2f} s ({100 * v / total:.0f} %)" for s, v in top) + "; "
-                + ("no output builds geometry it does not use." if ok else
-                   "some output builds geometry it does not use."))
-    return Section(title=TITLE, records=records, markdown="\n".join(md), figures=[png], headlines=[headline])
+    return md, ok
+
+
+def _stage_table(run):
+    """Markdown lines: the table of the stages' seconds, shares and seconds under cProfile, and the total."""
+    stage_output = _stage_outputs()
+    total = run.total
+    md = ["", "| stage | output | seconds | share | seconds under cProfile |", "|---|---|---:|---:|---:|"]
+    for s, v in run.stages:
+        md.append(f"| {s} | {stage_output.get(s, '')} | {v:.3f} | {100 * v / total:.1f} % | "
+                  f"{run.pinst.seconds.get(s, 0.0):.3f} |")
+    md.append(f"| **total** | | **{total:.3f}** | 100 % | {run.ptotal:.3f} |")
+    return md
+
+
+def _top_functions(stats):
+    """Markdown lines: the top 15 functions of the cProfile run by cumulative and by own time."""
+    md = []
+    for key, what in (("cumulative", "cumulative"), ("tottime", "own")):
+        md += [f"Top 15 functions by {what} time (cProfile run):", "",
+               "| function | calls | own s | cumulative s |", "|---|---:|---:|---:|"]
+        for func, nc, tt, ct in _top(stats, key):
+            md.append(f"| `{_short(func)}` | {nc} | {tt:.3f} | {ct:.3f} |")
+        md.append("")
+    return md
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -3,8 +3,8 @@
 Problems (the paper's sections 3 and 4), for ``m`` layers of ``n`` cells:
 
 - non-developable curvature programming of the figure 8(a) hyperboloid
-  ``R(z) = 3 sqrt(1 + 3 z^2 / 25)``, ``-5 <= z <= 5`` (closed form, reduction 1
-  of the math notes);
+  ``R(z) = 3 sqrt(1 + 3 z^2 / 25)``, ``-5 <= z <= 5`` (closed form,
+  ``docs/model.md``, "Reduction 1");
 - developable curvature programming of the figure 10(c) cone
   ``R(z) = (18 - z) / 2``, ``0 <= z <= 12`` (shooting on (3.9), reduction 2);
 - energy programming (4.2) of ``m`` layers cycling through the targets of
@@ -257,14 +257,25 @@ def growth_exponent(ms, seconds):
 
 
 def _markdown(records, figures):
-    from .tables import fmt, md_table
-
+    """The section's markdown: the comparison with the baseline, cko on the whole grid, the refusals, the figures."""
     lines = ["## Inverse design: solvers against the baseline", "",
              "cko's solvers (`method=\"auto\"`: closed form, shooting on (3.9), branch-complete root finding) and "
              "the baseline (`method=\"baseline\"`: SLSQP on the paper's formulation, as the paper's "
              "`fgoalattain`), same problems, same run.  Seconds are the solver's own (median of up to 5 runs for "
              "cko, up to 3 for the baseline; spec parsing and checks excluded).", "",
              f"Error, surfaces: {SURFACE_ERROR}.", "", f"Error, energy: {ENERGY_ERROR}.", ""]
+    lines += _side_by_side(records)
+    lines += _grid_tables(records)
+    lines += _refusals(records)
+    lines += [f"![time against error]({os.path.basename(figures[0])})", "",
+              f"![time against m]({os.path.basename(figures[1])})", ""]
+    return "\n".join(lines)
+
+
+def _side_by_side(records):
+    """Markdown lines: cko and the baseline on every problem where the baseline ran, and the speed-ups."""
+    from .tables import fmt, md_table
+
     pairs = _pairs(records)
     rows = []
     for a, b in pairs:
@@ -273,9 +284,9 @@ def _markdown(records, figures):
                      fmt(b.seconds) if b.seconds is not None else b.extra.get("status", "-"),
                      fmt(b.error), fmt(ratio) + ("x" if ratio else ""),
                      f"{a.extra.get('status', '-')} / {b.extra.get('status', '-')}"])
-    lines += ["### Side by side (where the baseline ran)", "",
-              md_table(["problem", "m", "n", "cko s", "cko error", "baseline s", "baseline error",
-                        "speed-up", "status cko / baseline"], rows), ""]
+    lines = ["### Side by side (where the baseline ran)", "",
+             md_table(["problem", "m", "n", "cko s", "cko error", "baseline s", "baseline error",
+                       "speed-up", "status cko / baseline"], rows), ""]
     timed = [(a, b) for a, b in pairs if a.seconds and b.seconds]
     if timed:
         ratios = np.array([b.seconds / a.seconds for a, b in timed])
@@ -287,8 +298,15 @@ def _markdown(records, figures):
     if skipped:
         lines += [f"The baseline was skipped at {len(skipped)} larger sizes ({skipped[0].extra['reason']}, and "
                   "similar).", ""]
-    # cko on the whole grid
-    lines += ["### cko on the whole grid (solver seconds; error in brackets)", ""]
+    return lines
+
+
+def _grid_tables(records):
+    """Markdown lines: cko on the whole grid, one table of seconds (error in brackets) per problem, and the
+    growth exponents."""
+    from .tables import fmt, md_table
+
+    lines = ["### cko on the whole grid (solver seconds; error in brackets)", ""]
     for problem in PROBLEMS.values():
         rs = [r for r in records if r.problem == problem and r.method == "auto"]
         ms = sorted({r.sizes["m"] for r in rs})
@@ -308,21 +326,25 @@ def _markdown(records, figures):
         lines += [f"**{problem}**", "", md_table(["m \\ n"] + [str(n) for n in ns], table), "",
                   "growth exponent k of seconds ~ m^k: " + ", ".join(
                       f"n = {n}: {fmt(k, 2)}" for n, k in zip(ns, exps)), ""]
+    return lines
+
+
+def _refusals(records):
+    """Markdown lines: the refusals (each once) and the first failed checks; none if there are neither."""
     refused = [r for r in records if r.extra.get("status") == "refused"]
     failed = [r for r in records if r.extra.get("status") == "check failed"]
-    if refused or failed:
-        lines += ["† a check failed (the design is reported, the check says which).  Refusals:", ""]
-        seen = set()
-        for r in refused:
-            key = (r.problem, r.method, r.extra["reason"][:60])
-            if key not in seen:
-                seen.add(key)
-                lines.append(f"- {r.problem}, {r.method}, m = {r.sizes['m']}, n = {r.sizes['n']}: "
-                             f"{r.extra['reason']}")
-        for r in failed[:12]:
-            lines.append(f"- check failed: {r.problem}, {r.method}, m = {r.sizes['m']}, n = {r.sizes['n']}: "
-                         + "; ".join(r.extra["failed_checks"]))
-        lines.append("")
-    lines += [f"![time against error]({os.path.basename(figures[0])})", "",
-              f"![time against m]({os.path.basename(figures[1])})", ""]
-    return "\n".join(lines)
+    if not (refused or failed):
+        return []
+    lines = ["† a check failed (the design is reported, the check says which).  Refusals:", ""]
+    seen = set()
+    for r in refused:
+        key = (r.problem, r.method, r.extra["reason"][:60])
+        if key not in seen:
+            seen.add(key)
+            lines.append(f"- {r.problem}, {r.method}, m = {r.sizes['m']}, n = {r.sizes['n']}: "
+                         f"{r.extra['reason']}")
+    for r in failed[:12]:
+        lines.append(f"- check failed: {r.problem}, {r.method}, m = {r.sizes['m']}, n = {r.sizes['n']}: "
+                     + "; ".join(r.extra["failed_checks"]))
+    lines.append("")
+    return lines

@@ -155,7 +155,8 @@ def _plot(records, out_dir, cells):
 
 
 def _markdown(records, figures, layers, cells):
-    from .tables import fmt, md_table
+    """The section's markdown: the error tables, the layers each tolerance costs, the refusals."""
+    from .tables import md_table
 
     lines = ["## Surface approximation: fit error against layers and cells", "",
              "Every design solved by `cko.solve` (spec, solver, checks and fit); seconds are the whole solve.  "
@@ -167,23 +168,50 @@ def _markdown(records, figures, layers, cells):
              f"R (1 - cos((phi1 + 2 pi/n)/2)) (0.41 R at n = 10); {_twist_bound_count(records)}.  "
              "It is the folded tube's faceting, not a solver error.", ""]
     for label, developable, _ in SURFACES:
-        rs = [r for r in records if r.problem == label]
-        table = []
-        for m in layers:
-            row = [m]
-            for n in cells:
-                r = next((x for x in rs if x.sizes == {"m": m, "n": n}), None)
-                if r is None:
-                    row.append("-")
-                elif r.error is None:
-                    row.append("refused")
-                else:
-                    ring = r.extra["ring_error"]
-                    row.append(f"{fmt(r.error, 2)}" + (f" [{fmt(ring, 2)}]" if ring > 1e-12 else "")
-                               + f" / {fmt(r.extra['facet_error'], 2)}, {fmt(r.seconds, 2)} s")
-            table.append(row)
+        table = _error_table([r for r in records if r.problem == label], layers, cells)
         lines += [f"**{label}** ({'developable' if developable else 'non-developable'}): meridian error / "
                   "facet error, seconds", "", md_table(["m \\ n"] + [f"n = {n}" for n in cells], table), ""]
+    lines += ["### How many layers a tolerance costs", "",
+              "The smallest m of the sweep whose meridian error is within the tolerance (relative to the largest "
+              "radius), the time of that solve, and the observed order p of error ~ m^-p (least squares over the "
+              "sweep; errors at rounding level left out).", "",
+              md_table(["surface", "n"] + [f"meridian error <= {t:g}" for t in TOLERANCES] + ["order p"],
+                       _tolerance_rows(records, cells)),
+              "", f"![fit error against m]({os.path.basename(figures[0])})", ""]
+    refused = [r for r in records if r.error is None]
+    if refused:
+        lines += ["Refused (the solver's message):", ""]
+        for r in refused:
+            lines.append(f"- {r.problem}, m = {r.sizes['m']}, n = {r.sizes['n']}: {r.extra['reason']}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _error_table(rs, layers, cells):
+    """Rows ``m, cells...`` of one surface's records ``rs``: meridian error [ring error] / facet error, seconds."""
+    from .tables import fmt
+
+    table = []
+    for m in layers:
+        row = [m]
+        for n in cells:
+            r = next((x for x in rs if x.sizes == {"m": m, "n": n}), None)
+            if r is None:
+                row.append("-")
+            elif r.error is None:
+                row.append("refused")
+            else:
+                ring = r.extra["ring_error"]
+                row.append(f"{fmt(r.error, 2)}" + (f" [{fmt(ring, 2)}]" if ring > 1e-12 else "")
+                           + f" / {fmt(r.extra['facet_error'], 2)}, {fmt(r.seconds, 2)} s")
+        table.append(row)
+    return table
+
+
+def _tolerance_rows(records, cells):
+    """Rows ``surface, n, ...`` : the smallest m (and its seconds) within each of :data:`TOLERANCES`, the order p."""
+    from .tables import fmt
+
     rows = []
     for label, _, _ in SURFACES:
         for n in cells:
@@ -197,19 +225,7 @@ def _markdown(records, figures, layers, cells):
                 row.append("not reached" if hit is None else f"m = {hit.sizes['m']} ({fmt(hit.seconds, 2)} s)")
             row.append(fmt(growth_order([r.sizes["m"] for r in rs], [r.error for r in rs]), 2))
             rows.append(row)
-    lines += ["### How many layers a tolerance costs", "",
-              "The smallest m of the sweep whose meridian error is within the tolerance (relative to the largest "
-              "radius), the time of that solve, and the observed order p of error ~ m^-p (least squares over the "
-              "sweep; errors at rounding level left out).", "",
-              md_table(["surface", "n"] + [f"meridian error <= {t:g}" for t in TOLERANCES] + ["order p"], rows),
-              "", f"![fit error against m]({os.path.basename(figures[0])})", ""]
-    refused = [r for r in records if r.error is None]
-    if refused:
-        lines += ["Refused (the solver's message):", ""]
-        for r in refused:
-            lines.append(f"- {r.problem}, m = {r.sizes['m']}, n = {r.sizes['n']}: {r.extra['reason']}")
-        lines.append("")
-    return "\n".join(lines)
+    return rows
 
 
 def twist_sag(r):

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import tolerances as tol
 from ..model.energy import energy_bar
 from .tessellation import Tessellation
 from ..model.unit import Units, alpha_and_convexity
@@ -28,7 +29,7 @@ from .nondevelopable import solve_nondevelopable
 
 __all__ = ["baseline_nondevelopable", "baseline_developable", "baseline_energy"]
 
-_OPTIONS = dict(maxiter=2000, ftol=1e-16)
+_OPTIONS = dict(maxiter=2000, ftol=tol.BASELINE_FTOL)
 
 
 def _split(x, sizes):

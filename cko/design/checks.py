@@ -1,38 +1,21 @@
 """Checks of a designed tessellation, each a named result (section 3 and 4).
 
-A check is ``{"name", "passed", "value", "tolerance"}``: ``value`` is the
+Each check is a :class:`cko.check.Check` ``{"name", "passed", "value", "tolerance"}``: ``value`` is the
 measured worst case in the unit stated by the check's name, ``tolerance`` the
 bound it must not exceed (or, for margins, fall below).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-
 import numpy as np
 
 from .. import tolerances as tol
+from ..check import Check
 from ..model.states import KINDS, stable_states
 from ..model.unit import is_valid_unit
 
-__all__ = ["Check", "layer_compatibility", "convex_cells", "no_locking", "bistable_as_designed",
+__all__ = ["layer_compatibility", "convex_cells", "no_locking", "bistable_as_designed",
            "developability", "ring_fit", "facet_fit", "energy_targets_met", "design_checks", "surface_checks"]
-
-
-@dataclass(frozen=True)
-class Check:
-    name: str
-    passed: bool
-    value: float
-    tolerance: float
-
-    def __post_init__(self):
-        object.__setattr__(self, "passed", bool(self.passed))
-        object.__setattr__(self, "value", float(self.value))
-        object.__setattr__(self, "tolerance", float(self.tolerance))
-
-    def to_dict(self):
-        return asdict(self)
 
 
 def layer_compatibility(t):

@@ -92,7 +92,34 @@ def _branches(h, f, h_lo_state, h_hi_state):
 
 
 def compression_path(t: Tessellation) -> CompressionPath:
-    """Figure 12: energy and force of the tessellation against its total height."""
+    """Figure 12: energy and force of the tessellation against its total height.
+
+    Parameters
+    ----------
+    t : Tessellation
+        Layers with their designed states ``h1 > h2``.
+
+    Returns
+    -------
+    CompressionPath
+
+    Examples
+    --------
+    The bilayer of figure 12(a) (``n = 10``, barriers ``1e-4`` and ``5e-4``,
+    ``h1 = 0.6, 0.4``, ``h2 = 0``): the layer with the smaller barrier, and
+    the weaker compressive peak, collapses first.
+
+    >>> from cko import solve
+    >>> r = solve({"name": "fig12a", "kind": "energy", "n": 10,
+    ...            "targets": [{"h1": 0.6, "h2": 0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0, "barrier": 5e-4}]})
+    >>> p = compression_path(r.tessellation)
+    >>> p.order
+    [0, 1]
+    >>> p.stable_heights.round(9).tolist()       # both deployed, bottom layer folded, both folded
+    [1.0, 0.4, 0.0]
+    >>> bool(p.peak_forces[1] < p.peak_forces[0] < 0)
+    True
+    """
     u = t.units
     m = t.m
     scale = t.c / t.c[0]                                     # U/(EA c_i) -> U/(EA c_1)

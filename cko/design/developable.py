@@ -1,6 +1,6 @@
 """Developable curvature programming, (3.2)-(3.7) with (3.9): a 1-D shooting problem.
 
-Reduction 2 of the math notes.  With ``h2 = 0`` and the rings on the surface,
+``docs/model.md``, "Reduction 2".  With ``h2 = 0`` and the rings on the surface,
 a layer is fixed by its bottom ring ``(z_i, R_i)`` and its height ``h``
 (reduction 1), hence so is its angle sum ``S_i(h) = alpha_i + beta_i``
 ((3.10)).  Developability (3.9) says ``S`` is the same for every layer.  For a
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import tolerances as tol
 from ..errors import InfeasibleDesignError
 from ..model.roots import bracketed_root
 from ..model.unit import alpha_and_convexity
@@ -34,9 +35,6 @@ S_SCAN = 256
 #: scan's widest spacing (~0.08 rad) / 2**30 ~ 1e-10 rad, far below any
 #: window holding a root.
 EDGE_BISECTIONS = 30
-#: Two polished developability constants closer than this (relative) are one
-#: root reached from neighbouring scan cells: Newton polishes them to ~1e-15.
-DEVELOPABLE_ROOT_MERGE = 1e-10
 #: Heights scanned per layer and trial to bracket the first root of ``S_i(h) = S``.
 H_SCAN = 48
 
@@ -186,7 +184,7 @@ def _newton_polish(n, surface, h_start, S_start, S_lo, S_hi, iters=30):
     """
     U = np.concatenate([h_start[:-1], [S_start]])
     for _ in range(iters):
-        eps = 1e-7 * np.maximum(np.abs(U), 1e-3)
+        eps = tol.DEVELOPABLE_FD_STEP * np.maximum(np.abs(U), tol.DEVELOPABLE_FD_FLOOR)
         batch = np.vstack([U, U + np.diag(eps)])
         F = _system_residual(n, surface, batch)
         if not np.all(np.isfinite(F)):
@@ -198,10 +196,10 @@ def _newton_polish(n, surface, h_start, S_start, S_lo, S_hi, iters=30):
         except np.linalg.LinAlgError:
             return None
         U = U + step
-        if np.max(np.abs(step) / np.maximum(np.abs(U), 1e-12)) <= 1e-14:
+        if np.max(np.abs(step) / np.maximum(np.abs(U), tol.DEVELOPABLE_NEWTON_FLOOR)) <= tol.DEVELOPABLE_NEWTON_RTOL:
             break
     r = _system_residual(n, surface, U[None, :])[0]
-    if not (np.all(np.isfinite(r)) and np.max(np.abs(r)) <= 1e-13 and S_lo <= U[-1] <= S_hi):
+    if not (np.all(np.isfinite(r)) and np.max(np.abs(r)) <= tol.DEVELOPABLE_RESIDUAL_ATOL and S_lo <= U[-1] <= S_hi):
         return None
     h = np.concatenate([U[:-1], [surface.z2 - surface.z1 - U[:-1].sum()]])
     if np.any(h <= 0):
@@ -363,44 +361,22 @@ def least_squares_developable(surface, n, m, e=0, record=None):
     """
     from scipy.optimize import least_squares
 
-    try:
-        start = _solve_nondevelopable(surface, n, m, None, np.zeros(m), e)
-    except InfeasibleDesignError as exc:
-        raise InfeasibleDesignError(f"no exact developable design with {m} layers of {n} cells was found, and the "
-                                    f"least-squares search has no start: its start, the non-developable design "
-                                    f"with uniform heights, is infeasible at {exc}") from None
-    S0 = float(np.mean(start.units.alpha + start.beta))
-    p0 = np.concatenate([[start.radii[0], S0], start.h1[:-1]])
-    scale = float(np.max(start.radii))
-    dz = 1e-6 * (surface.z2 - surface.z1)
+    p0, scale = _least_squares_start(surface, n, m, e)
+    dz = tol.DEVELOPABLE_SLOPE_STEP * (surface.z2 - surface.z1)
     stats = {"marches": 0, "layers": 0}
 
     def residuals(P):
-        R, h, ok = _march_rings(n, surface, m, P, stats)
-        out = np.full(R.shape, 1e3)
-        if np.any(ok):
-            R, h = R[ok], h[ok]
-            z = surface.z1 + np.concatenate([np.zeros((h.shape[0], 1)), np.cumsum(h, axis=1)], axis=1)
-            zc = np.clip(z, surface.z1, surface.z2)
-            up, down = np.minimum(zc + dz, surface.z2), np.maximum(zc - dz, surface.z1)
-            slope = (surface.radius(up.ravel()) - surface.radius(down.ravel())).reshape(z.shape) / (up - down)
-            out[ok] = (R - surface.radius(zc.ravel()).reshape(z.shape)) / np.sqrt(1.0 + slope ** 2) / scale
-        return out
+        return _generator_distances(n, surface, m, P, stats, dz, scale)
 
     def fun(p):
         return residuals(p[None, :])[0]
 
     def jac(p):
-        # scipy's 2-point forward differences (approx_derivative without bounds), all columns in one march
-        # with the point itself: every row of a batch has its roots solved by the same solver, so a layer
-        # that a column leaves unchanged has the point's ring bit for bit and differences to exactly 0
-        step = np.sqrt(np.finfo(float).eps) * np.where(p >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(p))
-        dx = (p + step) - p
-        F = residuals(np.vstack([p, p + np.diag(step)]))
-        return ((F[1:] - F[0]) / dx[:, None]).T
+        return _forward_difference_jacobian(residuals, p)
 
     budget = int(min(LSQ_MAX_NFEV, max(LSQ_LAYER_BUDGET // m, 1)))
-    res = least_squares(fun, p0, jac=jac, method="trf", x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+    res = least_squares(fun, p0, jac=jac, method="trf", x_scale="jac", xtol=tol.DEVELOPABLE_LSQ_TOL,
+                        ftol=tol.DEVELOPABLE_LSQ_TOL, gtol=tol.DEVELOPABLE_LSQ_TOL,
                         max_nfev=budget)
     if record is not None:
         record.update(evaluations=int(res.nfev), jacobians=int(res.njev), budget=budget,
@@ -412,6 +388,47 @@ def least_squares_developable(surface, n, m, e=0, record=None):
                                     "least-squares")
     check_tessellation_layers(n, R, h, np.zeros(m), e)
     return tessellation_from_rings(n, R, h, np.zeros(m), surface.z1)
+
+
+def _least_squares_start(surface, n, m, e):
+    """Start ``(R_1, S, h_1..h_{m-1})`` of :func:`least_squares_developable` (the non-developable design with
+    uniform heights, ``S`` its mean angle sum) and its largest ring radius (the residuals' scale)."""
+    try:
+        start = _solve_nondevelopable(surface, n, m, None, np.zeros(m), e)
+    except InfeasibleDesignError as exc:
+        raise InfeasibleDesignError(f"no exact developable design with {m} layers of {n} cells was found, and the "
+                                    f"least-squares search has no start: its start, the non-developable design "
+                                    f"with uniform heights, is infeasible at {exc}") from None
+    S0 = float(np.mean(start.units.alpha + start.beta))
+    p0 = np.concatenate([[start.radii[0], S0], start.h1[:-1]])
+    return p0, float(np.max(start.radii))
+
+
+def _generator_distances(n, surface, m, P, stats, dz, scale):
+    """Residuals of :func:`least_squares_developable` for parameter rows ``P (k, m + 1)``: the rings' distances
+    to the generator along its normal (slope by central differences of step ``dz``) over ``scale``, ``(k, m + 1)``;
+    1e3 for a row whose rings do not exist."""
+    R, h, ok = _march_rings(n, surface, m, P, stats)
+    out = np.full(R.shape, 1e3)
+    if np.any(ok):
+        R, h = R[ok], h[ok]
+        z = surface.z1 + np.concatenate([np.zeros((h.shape[0], 1)), np.cumsum(h, axis=1)], axis=1)
+        zc = np.clip(z, surface.z1, surface.z2)
+        up, down = np.minimum(zc + dz, surface.z2), np.maximum(zc - dz, surface.z1)
+        slope = (surface.radius(up.ravel()) - surface.radius(down.ravel())).reshape(z.shape) / (up - down)
+        out[ok] = (R - surface.radius(zc.ravel()).reshape(z.shape)) / np.sqrt(1.0 + slope ** 2) / scale
+    return out
+
+
+def _forward_difference_jacobian(residuals, p):
+    """Jacobian of ``residuals`` at ``p`` by scipy's 2-point forward differences (``approx_derivative``
+    without bounds), all columns in one call with the point itself."""
+    # every row of a batch has its roots solved by the same solver, so a layer that a column leaves
+    # unchanged has the point's ring bit for bit and differences to exactly 0
+    step = np.sqrt(np.finfo(float).eps) * np.where(p >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(p))
+    dx = (p + step) - p
+    F = residuals(np.vstack([p, p + np.diag(step)]))
+    return ((F[1:] - F[0]) / dx[:, None]).T
 
 
 def solve_developable(surface, n, m, record=None):
@@ -450,17 +467,40 @@ def solve_developable(surface, n, m, record=None):
 
 
 def _solve_developable(surface, n, m, e, record=None):
+    """:func:`solve_developable` of ``surface`` in its natural length unit ``2**e``."""
     if not surface.is_monotone():
         raise InfeasibleDesignError("the radius is not monotone in z: a developable CKO tessellation can only "
                                     "approximate surfaces whose radius is monotone (remark 3.2); "
                                     "use developable: false")
     R_samples, _ = surface.samples()
-    if m == 1 or np.ptp(R_samples) <= 1e-12 * np.max(R_samples):
+    if m == 1 or np.ptp(R_samples) <= tol.CYLINDER_RTOL * np.max(R_samples):
         # One layer has no interior vertex; on a cylinder every layer is a
         # parallelogram Kresling layer with alpha + beta = pi: (3.9) holds for
         # any heights, and uniform ones are the natural (closed-form) choice.
         t = _solve_nondevelopable(surface, n, m, None, np.zeros(m), e)
         return t, [t], True
+    S, G, idx = _sign_changes(n, surface, m)
+    if idx.size == 0:
+        t = least_squares_developable(surface, n, m, e, record)
+        return t, [t], False
+    branches, roots = [], []
+    for k in idx:
+        found = _branch_at(n, surface, m, S, G, k)
+        if found is None:
+            continue
+        s_root, z, h1 = found
+        if any(abs(s_root - r) <= tol.DEVELOPABLE_ROOT_MERGE * abs(r) for r in roots):
+            continue                        # the same root reached from a neighbouring bracket
+        roots.append(s_root)
+        branches.append((surface.radius(z), h1))
+    good = _bistable_branches(n, m, e, surface, branches)
+    chosen = min(good, key=lambda t: float(np.max(t.h1) / np.min(t.h1)))
+    return chosen, good, True
+
+
+def _sign_changes(n, surface, m):
+    """Trial sums ``S``, the shooting residual ``G(S)`` and the indices ``k`` of its sign changes between
+    ``S[k]`` and ``S[k + 1]`` (approximate scan, exact where the approximate one finds none)."""
     # dense towards S = pi (thin layers, many of them) on both sides, and uniform over the whole range
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
     S = np.unique(np.concatenate([np.pi - gap, np.pi + gap, np.linspace(np.pi - 1.5, np.pi + 1.5, S_SCAN)]))
@@ -472,46 +512,64 @@ def _solve_developable(surface, n, m, e, record=None):
         G = shooting_residual(n, surface, m, S)
         sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
         idx = np.nonzero(sign)[0]
-    if idx.size == 0:
-        t = least_squares_developable(surface, n, m, e, record)
-        return t, [t], False
-    branches, roots = [], []
-    for k in idx:
-        lo, hi = S[k], S[k + 1]
-        # The approximate scan's sign change can sit up to a scan cell away from
-        # the exact one (interpolated layer heights): polish within the
-        # neighbouring cells as well, and keep only roots that are exact.
-        wide_lo, wide_hi = S[max(k - 1, 0)], S[min(k + 2, S.size - 1)]
-        w = G[k] / (G[k] - G[k + 1]) if np.isfinite(G[k + 1]) and G[k] != G[k + 1] else 0.5
-        polished = None
-        for s0 in (lo + w * (hi - lo), lo, hi):            # interpolated start first, then the bracket ends
-            z0 = _march(n, surface, m, np.array([s0]), approx=True)[0][0]
-            if np.all(np.isfinite(z0)):
-                polished = _newton_polish(n, surface, np.diff(z0), s0, wide_lo, wide_hi)
-            if polished is not None:
-                break
-        if polished is None:                # fall back to the exact bracketed shooting
-            bracket = _exact_bracket(n, surface, m, S, k)
-            if bracket is None:             # the approximate sign change has no exact counterpart
-                continue
-            s_root = bracketed_root(lambda x: shooting_residual(n, surface, m, x), np.array([bracket[0]]),
-                                    np.array([bracket[1]]))[0]
-            z = _march(n, surface, m, np.array([s_root]))[0][0]
-            h1 = np.diff(z)
-            if not (np.all(np.isfinite(h1)) and np.all(h1 > 0)):
-                continue
-        else:
-            h1, s_root = polished
-            z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
-            z[-1] = surface.z2
-        if any(abs(s_root - r) <= DEVELOPABLE_ROOT_MERGE * abs(r) for r in roots):
-            continue                        # the same root reached from a neighbouring bracket
-        roots.append(s_root)
-        branches.append((surface.radius(z), h1))
-    # Every exact branch is a valid tessellation by construction except for one
-    # condition the angle sums do not see: a layer so thin that its two states
-    # have merged (1 - lambda <= LAMBDA_ATOL, (2.18)) is not bistable.  Such
-    # branches are dropped; if none is left, the refusal names that layer.
+    return S, G, idx
+
+
+def _branch_at(n, surface, m, S, G, k):
+    """The exact developable design at the sign change ``k``: ``(S, ring heights z, layer heights h1)``,
+    or None if it has no exact counterpart."""
+    polished = _newton_branch(n, surface, m, S, G, k)
+    if polished is None:                # fall back to the exact bracketed shooting
+        return _bracketed_branch(n, surface, m, S, k)
+    h1, s_root = polished
+    z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
+    z[-1] = surface.z2
+    return s_root, z, h1
+
+
+def _newton_branch(n, surface, m, S, G, k):
+    """:func:`_newton_polish` of the sign change ``k``: ``(h1, S)``, or None if it does not converge.
+
+    The approximate scan's sign change can sit up to a scan cell away from
+    the exact one (interpolated layer heights): polish within the
+    neighbouring cells as well, and keep only roots that are exact.
+    """
+    lo, hi = S[k], S[k + 1]
+    wide_lo, wide_hi = S[max(k - 1, 0)], S[min(k + 2, S.size - 1)]
+    w = G[k] / (G[k] - G[k + 1]) if np.isfinite(G[k + 1]) and G[k] != G[k + 1] else 0.5
+    polished = None
+    for s0 in (lo + w * (hi - lo), lo, hi):            # interpolated start first, then the bracket ends
+        z0 = _march(n, surface, m, np.array([s0]), approx=True)[0][0]
+        if np.all(np.isfinite(z0)):
+            polished = _newton_polish(n, surface, np.diff(z0), s0, wide_lo, wide_hi)
+        if polished is not None:
+            break
+    return polished
+
+
+def _bracketed_branch(n, surface, m, S, k):
+    """The exact bracketed shooting root of the sign change ``k``: ``(S, z, h1)``, or None if the approximate
+    sign change has no exact counterpart or its layers are not all positive."""
+    bracket = _exact_bracket(n, surface, m, S, k)
+    if bracket is None:
+        return None
+    s_root = bracketed_root(lambda x: shooting_residual(n, surface, m, x), np.array([bracket[0]]),
+                            np.array([bracket[1]]))[0]
+    z = _march(n, surface, m, np.array([s_root]))[0][0]
+    h1 = np.diff(z)
+    if not (np.all(np.isfinite(h1)) and np.all(h1 > 0)):
+        return None
+    return s_root, z, h1
+
+
+def _bistable_branches(n, m, e, surface, branches):
+    """The tessellations of the exact branches ``(R, h1)`` whose every layer is bistable.
+
+    Every exact branch is a valid tessellation by construction except for one
+    condition the angle sums do not see: a layer so thin that its two states
+    have merged (1 - lambda <= LAMBDA_ATOL, (2.18)) is not bistable.  Such
+    branches are dropped; if none is left, the refusal names that layer.
+    """
     good, refusals = [], []
     for R, h1 in branches:
         try:
@@ -523,5 +581,4 @@ def _solve_developable(surface, n, m, e, record=None):
         raise InfeasibleDesignError(f"the exact developable design{'s' if len(refusals) > 1 else ''} with {m} "
                                     f"layers of {n} cells {'are' if len(refusals) > 1 else 'is'} not bistable: "
                                     + "; ".join(refusals))
-    chosen = min(good, key=lambda t: float(np.max(t.h1) / np.min(t.h1)))
-    return chosen, good, True
+    return good

@@ -1,6 +1,6 @@
 """Energy programming (section 4, (4.2)): prescribed stable heights and barriers.
 
-Reduction 3 of the math notes.  Everything is non-dimensional with
+``docs/model.md``, "Reduction 3".  Everything is non-dimensional with
 ``c_1 = 1`` (4.1).  For a layer with rings ``R_i``, ``R_{i+1}`` and targets
 ``h1``, ``h2`` the geometry is the closed form of reduction 1
 (:func:`cko.design.nondevelopable.layer_geometry`), ``h0`` follows from (2.9)
@@ -106,13 +106,13 @@ def _polish(fun, lo, hi, flo, fhi, branch, iters=8):
     done = np.zeros(x.shape, dtype=bool)
     k = x.size
     for _ in range(iters):
-        dx = 1e-7 * np.abs(x)
+        dx = tol.BARRIER_FD_STEP * np.abs(x)
         v = fun(np.concatenate([x, x + dx]), np.concatenate([branch, branch]))
         f, fp = v[:k], (v[k:] - v[:k]) / dx
         with np.errstate(invalid="ignore", divide="ignore"):
             step = np.where(done, 0.0, -f / fp)
         x = x + step
-        done |= np.abs(step) <= 1e-13 * np.abs(x)          # the barrier itself is good to ~1e-15
+        done |= np.abs(step) <= tol.BARRIER_NEWTON_RTOL * np.abs(x)     # the barrier itself is good to ~1e-15
         if done.all():
             break
     bad = ~done | ~np.isfinite(x) | (x < lo) | (x > hi)
@@ -153,7 +153,7 @@ def first_layer_branches(n, h1, h2, barrier):
         hi *= 2.0
     from scipy.optimize import brentq
 
-    P_max = brentq(slack, P_min, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps)
+    P_max = brentq(slack, P_min, hi, xtol=1e-300, rtol=tol.ROOT_XRTOL)     # xtol > 0 is required: none
     t = np.linspace(0.0, 1.0, SCAN_POINTS)
     grid = P_min + (P_max - P_min) * (0.5 - 0.5 * np.cos(np.pi * t))     # dense at both ends
     signs = np.array([1.0, -1.0])
@@ -169,7 +169,8 @@ def first_layer_branches(n, h1, h2, barrier):
         for P in Ps:
             D = signs[branch] * np.sqrt(max(slack(P), 0.0))
             R1, R2 = _rings_from_PD(P, D)
-            if not any(abs(R1 - x) <= 1e-12 * R1 and abs(R2 - y) <= 1e-12 * R2 for x, y in roots):
+            merge = tol.TOP_RADII_MERGE_RTOL
+            if not any(abs(R1 - x) <= merge * R1 and abs(R2 - y) <= merge * R2 for x, y in roots):
                 roots.append((float(R1), float(R2)))
     allv = V[np.isfinite(V)] + barrier
     return roots, (float(allv.min()), float(allv.max())) if allv.size else (np.nan, np.nan)

@@ -42,7 +42,7 @@ import warnings
 import numpy as np
 
 from ..errors import SpecError
-from ..inputs import shorten
+from ..inputs import finite_float, shorten
 
 __all__ = ["FUNCTIONS", "CONSTANTS", "MAX_EXPONENT", "MAX_LENGTH", "MAX_DEPTH", "MAX_NODES", "compile_expression"]
 
@@ -87,11 +87,8 @@ def _number(node, field, source=None):
     value = node.value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SpecError(f"{field}: constant {shorten(value, 40)} is not a number")
-    try:
-        x = float(value)
-    except OverflowError:
-        x = math.inf
-    if not math.isfinite(x):
+    x = finite_float(value)                         # None for inf, nan or an integer beyond the doubles
+    if x is None:
         shown = (ast.get_source_segment(source, node) if source is not None else None) or "literal"
         shown = shown if len(shown) <= 40 else shown[:37] + "..."
         raise SpecError(f"{field}: the number {shown} is not a finite double (at most ~1.8e308 in absolute value)")
@@ -238,7 +235,7 @@ def compile_expression(text, variables, *, field):
     """
     if isinstance(text, bool) or not isinstance(text, (str, int, float)):
         raise SpecError(f"{field}: expected an expression (text), got {type(text).__name__}")
-    if isinstance(text, int) and text.bit_length() > 1024:     # str() of a 5000-digit int raises, float() overflows
+    if isinstance(text, int) and finite_float(text) is None:  # beyond the doubles (str() of 5000 digits raises)
         raise SpecError(f"{field}: the number is not a finite double (at most ~1.8e308 in absolute value)")
     text = str(text)
     source = text.strip()

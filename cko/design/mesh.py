@@ -22,9 +22,12 @@ none of them builds none, and none is built twice.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
+
+from .. import tolerances as tol
 
 __all__ = ["GridTopology", "grid_topology", "FacetMesh", "facet_mesh", "fold_angles",
            "assignment_from_fold_angle", "EDGE_KINDS", "LazyGeometry"]
@@ -134,8 +137,9 @@ def _signed_angle(n1, n2, e):
     return -np.degrees(np.arctan2(s, c))
 
 
-def assignment_from_fold_angle(angle, flat_deg=1e-9):
-    """FOLD assignment of creases from fold angles (degrees): ``"M"``, ``"V"``, ``"F"``; NaN -> ``"B"``."""
+def assignment_from_fold_angle(angle, flat_deg=tol.FLAT_FOLD_ANGLE_ATOL_DEG):
+    """FOLD assignment of creases from fold angles (degrees): ``"M"``, ``"V"``, ``"F"`` (within ``flat_deg``
+    of 0); NaN -> ``"B"``."""
     angle = np.asarray(angle, float)
     out = np.full(angle.shape, "F", dtype="<U1")
     out[angle > flat_deg] = "V"
@@ -190,6 +194,13 @@ def facet_mesh(t, states=1, *, vertices=None, angles=None):
     return FacetMesh(V.reshape(-1, 3), topo.faces, topo.edges, topo.kind, fold)
 
 
+def _state_label(states):
+    """``"deployed"``/``"folded"`` when every layer is in state 1/2, else ``"states 1,2,..."``."""
+    if len(set(states)) == 1 and states[0] in (1, 2):
+        return "deployed" if states[0] == 1 else "folded"
+    return "states " + ",".join(map(str, states))
+
+
 def _readonly(a):
     a = np.asarray(a)
     a.setflags(write=False)
@@ -210,16 +221,43 @@ class LazyGeometry:
     Parameters
     ----------
     t : Tessellation
+
+    Attributes
+    ----------
+    tessellation : Tessellation
+    builds : collections.Counter
+        Piece name -> number of times built: ``"vertices (deployed)"``,
+        ``"fold angles (folded)"``, ``"facet mesh (deployed)"``, ... (the
+        state ``deployed`` or ``folded`` when every layer is in it, else
+        ``states 1,2,...`` per layer).  Incremented where a piece is built,
+        never when a built one is returned, so it records what the outputs
+        of a run made them build; the public way to count (tests, profiles).
+
+    Examples
+    --------
+    >>> from cko import solve
+    >>> t = solve({"name": "h", "kind": "surface", "n": 6, "layers": 2,
+    ...            "surface": {"radius": "2 + z**2", "z": [0, 1]}}).tessellation
+    >>> g = LazyGeometry(t)
+    >>> g.facet_mesh(1) is g.facet_mesh("deployed")
+    True
+    >>> sorted(g.builds.items())
+    [('facet mesh (deployed)', 1), ('fold angles (deployed)', 1), ('vertices (deployed)', 1)]
+    >>> _ = g.vertices(2); g.builds["vertices (folded)"]
+    1
     """
 
     def __init__(self, t):
         self.tessellation = t
+        self.builds = Counter()
         self._cache = {}
 
     def _get(self, what, states, build):
-        key = (what, tuple(int(s) for s in self.tessellation._states(states)))
+        s = tuple(int(x) for x in self.tessellation._states(states))
+        key = (what, s)
         if key not in self._cache:
             self._cache[key] = build()
+            self.builds[f"{what} ({_state_label(s)})"] += 1
         return self._cache[key]
 
     def vertices(self, states=1):

@@ -1,6 +1,6 @@
 """Non-developable curvature programming, (3.2)-(3.7), in closed form.
 
-Reduction 1 of the math notes: with the rings on the target surface
+``docs/model.md``, "Reduction 1": with the rings on the target surface
 (``R_i = R(z_i)``) and prescribed heights ``h1_i``, ``h2_i``, (3.3) and (3.5)
 share one sine, so ``phi2 = phi_s - phi1``; subtracting (3.4) from (3.2):
 
@@ -250,7 +250,7 @@ def _solve_nondevelopable(surface, n, m, h1, h2, e):
     span = surface.z2 - surface.z1
     h1 = np.full(m, span / m) if h1 is None else np.broadcast_to(np.asarray(h1, float), (m,)).copy()
     h2 = np.broadcast_to(np.asarray(h2, float), (m,)).copy()
-    if not np.isclose(h1.sum(), span, rtol=1e-12, atol=0.0):
+    if not np.isclose(h1.sum(), span, rtol=tol.HEIGHT_SUM_RTOL, atol=0.0):
         raise InfeasibleDesignError(f"the deployed heights sum to {show_length(h1.sum(), e)}, not z2 - z1 = "
                                     f"{show_length(span, e)} (3.6)")
     z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])

@@ -34,7 +34,8 @@ import re
 import numpy as np
 
 from ..errors import CkoError, FabricationError
-from ..inputs import load_json_text, read_text, shorten
+from ..inputs import finite_float, is_design_name, load_json_text, read_text, shorten
+from ..status import NOT_MADE
 
 __all__ = ["DESIGN_FILE", "RECORD_FILE", "max_fabrication_cells", "SCHEMA_BOUND", "read_json_object", "design_path", "read_design",
            "design_tessellation", "check_design", "read_fabrication_record", "not_made", "NOT_MADE"]
@@ -152,9 +153,7 @@ def check_design(design, label):
         if key in design and not isinstance(design[key], kind):
             _refuse(label, key, f"{_type_name(design[key])}, not {name}")
     name = design.get("name")
-    rule = _schema()["properties"]["name"]
-    pattern, longest = rule.get("pattern"), rule.get("maxLength")
-    if name is not None and ((pattern and not re.search(pattern, name)) or (longest and len(name) > longest)):
+    if name is not None and not is_design_name(name):
         _refuse(label, "name", f"{shorten(name)} is not a design name (the design schema's 'name')")
     for i, c in enumerate(design.get("checks", [])):
         if not isinstance(c, dict):
@@ -200,12 +199,9 @@ def design_path(directory):
     return path
 
 
-#: ``status`` of a design.json whose design was not made (nothing to fabricate).
-NOT_MADE = ("infeasible", "invalid", "error")
-
-
 def not_made(design):
-    """Whether a design.json object records a design that was not made (``status`` in :data:`NOT_MADE`)."""
+    """Whether a design.json object records a design that was not made (``status`` in
+    :data:`cko.status.NOT_MADE`: infeasible, invalid or error)."""
     return isinstance(design.get("status"), str) and design["status"] in NOT_MADE
 
 
@@ -228,12 +224,9 @@ def _number(label, field, value, *, nullable=False):
         return math.nan
     if not _is_number(value):
         _refuse(label, field, f"{shorten(value) if isinstance(value, str) else _type_name(value)}, not a number")
-    try:
-        x = float(value)
-    except OverflowError:                          # a huge JSON integer
+    x = finite_float(value)                        # None for NaN, inf or a JSON integer beyond the doubles
+    if x is None:
         _refuse(label, field, f"{shorten(value)} is not a finite number")
-    if not math.isfinite(x):
-        _refuse(label, field, f"{value!r} is not a finite number")
     return x
 
 
@@ -257,10 +250,31 @@ def design_tessellation(design, label="design.json", *, max_cells=SCHEMA_BOUND):
     """
     from .. import tolerances as tol
     from .tessellation import Tessellation
-    from ..model.unit import ring_radius
 
     if not isinstance(design, dict):
         raise FabricationError(f"{label}: top level is {_type_name(design)}, not an object")
+    n = _cell_count(design, label)
+    layers = _layer_list(design, label, n, max_cells)
+    m = len(layers)
+    cols = _layer_columns(layers, label)
+    rtol = tol.DESIGN_RECORD_RTOL
+    _check_shared_rings(cols, label, rtol)
+    ring = _ring_columns(design, label, m)
+    edges = np.append(cols["b"], cols["a"][-1])
+    z0 = ring["z"][0]
+    _check_rings(ring, cols, edges, n, label, rtol)
+    t = Tessellation(n, edges, cols["c"], cols["beta"], cols["h1"], cols["phi1"], cols["h2"], cols["phi2"], z0)
+    try:
+        u = t.units                                # every cell a valid unit
+    except CkoError as exc:
+        text = re.sub(r"\(unit (\d+)\)", r"(layers[\1])", str(exc))
+        raise FabricationError(f"{label}: field 'layers': {text}") from None
+    _check_states(t, u, label, tol.DESIGN_RECORD_STRAIN_RTOL)
+    return t
+
+
+def _cell_count(design, label):
+    """``design["n"]``, checked: an integer in the design schema's range."""
     props = _schema()["properties"]["n"]
     lo, hi = int(props.get("minimum", 3)), int(props["maximum"])
     if "n" not in design:
@@ -271,6 +285,11 @@ def design_tessellation(design, label="design.json", *, max_cells=SCHEMA_BOUND):
                 else f"{_type_name(n)}, not an integer")
     if not lo <= n <= hi:
         _refuse(label, "n", f"{shorten(n)} is outside {lo} <= n <= {hi} (the design schema's range)")
+    return n
+
+
+def _layer_list(design, label, n, max_cells):
+    """``design["layers"]``, checked: a non-empty list of at most ``max_cells`` cells (of ``n`` each)."""
     layers = design.get("layers")
     if not isinstance(layers, list) or not layers:
         _refuse(label, "layers", "missing" if layers is None else
@@ -281,7 +300,12 @@ def design_tessellation(design, label="design.json", *, max_cells=SCHEMA_BOUND):
     if max_cells is not None and m * n > max_cells:
         _refuse(label, "layers", f"{m} layers x {n} cells = {m * n} cells, more than the {max_cells} cko fabricate "
                 "accepts")
-    cols = {k: np.empty(m) for k in LAYER_NUMBERS}
+    return layers
+
+
+def _layer_columns(layers, label):
+    """:data:`LAYER_NUMBERS` of every layer as ``(m,)`` columns, each a finite number in its range."""
+    cols = {k: np.empty(len(layers)) for k in LAYER_NUMBERS}
     for i, layer in enumerate(layers):
         where = f"layers[{i}]"
         if not isinstance(layer, dict):
@@ -298,12 +322,20 @@ def design_tessellation(design, label="design.json", *, max_cells=SCHEMA_BOUND):
                             ("h1", cols["h1"][i] > 0, "> 0"), ("h2", cols["h2"][i] >= 0, ">= 0")):
             if not ok:
                 _refuse(label, f"{where}.{k}", f"{layer[k]!r} is not {cond}")
-    rtol = tol.DESIGN_RECORD_RTOL
+    return cols
+
+
+def _check_shared_rings(cols, label, rtol):
+    """Consecutive layers share their ring: ``a_i == b_{i+1}`` to ``rtol``."""
     a, b = cols["a"], cols["b"]
-    for i in range(m - 1):
+    for i in range(len(a) - 1):
         if abs(a[i] - b[i + 1]) > rtol * max(a[i], b[i + 1]):
             _refuse(label, f"layers[{i}].a", f"{float(a[i])!r} differs from layers[{i + 1}].b = {float(b[i + 1])!r}: consecutive "
                     f"layers share a ring (relative tolerance {rtol:g})")
+
+
+def _ring_columns(design, label, m):
+    """:data:`RING_NUMBERS` of the ``m + 1`` rings of ``design["rings"]`` as ``(m + 1,)`` columns of finite numbers."""
     rings = design.get("rings")
     if not isinstance(rings, list) or len(rings) != m + 1:
         _refuse(label, "rings", "missing" if rings is None else
@@ -317,7 +349,15 @@ def design_tessellation(design, label="design.json", *, max_cells=SCHEMA_BOUND):
             if k not in r:
                 _refuse(label, f"rings[{i}].{k}", "missing")
             ring[k][i] = _number(label, f"rings[{i}].{k}", r[k])
-    edges = np.append(b, a[-1])
+    return ring
+
+
+def _check_rings(ring, cols, edges, n, label, rtol):
+    """The rings agree with the layers: ``radius = ring_radius(b, n)``, ``z = z0 + cumsum(h1)``,
+    ``twist = cumsum(phi1)``, to ``rtol``."""
+    from ..model.unit import ring_radius
+
+    m = len(edges) - 1
     z0 = ring["z"][0]
     with np.errstate(all="ignore"):                # huge values: the comparison refuses inf
         expected = {"radius": ring_radius(edges, n), "z": z0 + np.concatenate([[0.0], np.cumsum(cols["h1"])]),
@@ -332,14 +372,6 @@ def design_tessellation(design, label="design.json", *, max_cells=SCHEMA_BOUND):
                 i = int(np.flatnonzero(bad)[0])
                 _refuse(label, f"rings[{i}].{k}", f"{float(ring[k][i])!r} differs from {what} = {float(expected[k][i])!r} "
                         f"(relative tolerance {rtol:g})")
-    t = Tessellation(n, edges, cols["c"], cols["beta"], cols["h1"], cols["phi1"], cols["h2"], cols["phi2"], z0)
-    try:
-        u = t.units                                # every cell a valid unit
-    except CkoError as exc:
-        text = re.sub(r"\(unit (\d+)\)", r"(layers[\1])", str(exc))
-        raise FabricationError(f"{label}: field 'layers': {text}") from None
-    _check_states(t, u, label, tol.DESIGN_RECORD_STRAIN_RTOL)
-    return t
 
 
 def _check_states(t, u, label, rtol):

@@ -93,6 +93,28 @@ def solve(spec, method="auto") -> DesignResult:
         Invalid spec (names design and field).
     InfeasibleDesignError
         No design satisfies the spec (names layer and condition).
+
+    Examples
+    --------
+    Two non-developable layers of 6 cells on ``R(z) = 2 + z^2``, ``0 <= z <= 1``:
+    the rings lie on the surface at the layers' heights (uniform by default).
+
+    >>> r = solve({"name": "vase", "kind": "surface", "n": 6, "layers": 2,
+    ...            "surface": {"radius": "2 + z**2", "z": [0, 1]}})
+    >>> r.passed, r.solver["method"]
+    (True, 'closed form (3.2)-(3.7)')
+    >>> r.tessellation.radii.round(12).tolist()       # R(0), R(0.5), R(1)
+    [2.0, 2.25, 3.0]
+    >>> r.to_dict()["layers"][0]["h1"]
+    0.5
+
+    A layer too tall for its rings is refused, naming the layer and the condition:
+
+    >>> solve({"name": "tall", "kind": "surface", "n": 6, "layers": 2,
+    ...        "surface": {"radius": "1", "z": [0, 10]}})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    cko.errors.InfeasibleDesignError: design 'tall': layer 1: h1^2 - h2^2 = 25 exceeds 4 R_i R_(i+1) cos^2(pi/n) = 3 ...
     """
     if method not in ("auto", "baseline"):
         raise SpecError(f"method must be 'auto' or 'baseline', got {method!r}")

@@ -21,7 +21,7 @@ A spec may come from someone else, so it is read and checked within bounds:
   increasing, ``h2 < h1`` in every energy target, folded heights below the
   deployed ones; these are invalid specs (exit 2 of ``cko design``), not
   infeasible ones;
-* a name is checked by :data:`NAME_RE` in code as well as by the schema's
+* a name is checked by :data:`cko.inputs.NAME_RE` in code as well as by the schema's
   pattern (anchored so that Python's ``re`` and ECMA regular expressions
   agree: ``$`` alone lets ``"abc\\n"`` through in Python).
 """
@@ -31,31 +31,17 @@ from __future__ import annotations
 import copy
 import itertools
 import json
-import math
 import os
-import re
 from functools import lru_cache
 from importlib import resources
 
 from ..errors import SpecError
-from ..inputs import MAX_DEPTH, MAX_ECHO, load_yaml_text, read_text, require_finite, shorten
+from .. import inputs
+from ..inputs import MAX_DEPTH, MAX_ECHO, NAME_RULE, finite_float, load_yaml_text, read_text, require_finite, shorten
 
-__all__ = ["SCHEMA_PATH", "NAME_MAX", "NAME_RE", "NAME_RULE", "schema", "load_spec", "read_yaml", "validate_spec",
-           "check_name"]
+__all__ = ["SCHEMA_PATH", "schema", "load_spec", "read_yaml", "validate_spec", "check_name"]
 
 SCHEMA_PATH = str(resources.files("cko") / "schemas" / "design.schema.json")
-
-#: Longest design name: a name is a file and folder name (``outputs/NAME/``), whose
-#: limit is 255 bytes; 100 ASCII characters leave room for suffixes and paths.
-NAME_MAX = 100
-
-#: A design name, matched with :func:`re.fullmatch` (never ``$``, which also
-#: matches before a trailing newline).
-NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,%d}" % (NAME_MAX - 1))
-
-#: What :data:`NAME_RE` means, for messages.
-NAME_RULE = (f"a design name is 1 to {NAME_MAX} ASCII letters, digits, '_', '.' or '-', starting with a letter "
-             "or digit (it names the output folder)")
 
 #: Schema errors looked at to choose the one reported (they are generated lazily, in schema order).
 MAX_ERRORS = 1000
@@ -195,7 +181,7 @@ def _describe(error):
     if isinstance(inst, _Opaque):
         inst = inst.value
     shown = shorten(inst)
-    if isinstance(inst, float) and not math.isfinite(inst):
+    if isinstance(inst, float) and finite_float(inst) is None:
         return path, f"{shown} is not a finite number"
     if v in ("oneOf", "anyOf") and error.context:
         deeper = [c for c in error.context if c.validator != "type" or len(c.absolute_path) > len(path)]
@@ -286,10 +272,9 @@ def _check_orderings(spec, label):
 
 
 def check_name(name, label=None):
-    """Refuse a design name that :data:`NAME_RE` does not match in full (:class:`SpecError`)."""
-    if not isinstance(name, str) or not NAME_RE.fullmatch(name):
-        raise SpecError(f"design {label or _label(name)}: field 'name': {shorten(name)} is not a design name: "
-                        f"{NAME_RULE}")
+    """Refuse a design name (:func:`cko.inputs.check_name`: :data:`cko.inputs.NAME_RE` in full) with
+    :class:`SpecError` ``design <label>: field 'name': ...``."""
+    inputs.check_name(name, f"design {label or _label(name)}: field 'name'")
 
 
 def validate_spec(spec: dict, *, name=None):

@@ -18,15 +18,15 @@ and its non-finite or non-positive results refused by one :class:`SpecError`.
 from __future__ import annotations
 
 import io
-import math
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import tolerances as tol
 from ..errors import SpecError
 from .expr import compile_expression
-from ..inputs import read_text, shorten
+from ..inputs import finite_number, read_text, shorten
 from ..model.roots import bracketed_root, golden_section_min
 
 __all__ = ["TargetSurface"]
@@ -109,7 +109,8 @@ class TargetSurface:
         R, _ = self.samples()
         dR = np.diff(R)
         scale = np.max(np.abs(R))
-        return bool(np.all(dR >= -1e-12 * scale) or np.all(dR <= 1e-12 * scale))
+        slack = tol.MONOTONE_RTOL * scale
+        return bool(np.all(dR >= -slack) or np.all(dR <= slack))
 
     def distance(self, rho, z, refine=False):
         """Distance from points ``(rho, z)`` of the meridian plane to the generator.
@@ -171,22 +172,7 @@ def _implicit_radius(g, lo, hi, field):
     guide = {}
 
     def scan(z):
-        G = g(rho=grid[None, :], z=z[:, None])
-        s = np.sign(G)
-        change = s[:, :-1] * s[:, 1:] < 0
-        exact = s == 0
-        count = change.sum(axis=1) + exact.sum(axis=1)
-        if np.any(count != 1):
-            i = int(np.argmax(count != 1))
-            raise SpecError(f"{field}: {int(count[i])} roots in rho at z = {z[i]:.6g} within rho_range "
-                            f"[{lo:g}, {hi:g}]; give a rho_range that holds exactly one")
-        out = np.empty(len(z))
-        has_exact = exact.any(axis=1)
-        out[has_exact] = grid[np.argmax(exact[has_exact], axis=1)]
-        rows = np.nonzero(~has_exact)[0]
-        cols = np.argmax(change[rows], axis=1)
-        out[rows] = bracketed_root(f, grid[cols], grid[cols + 1], args=(z[rows],))
-        return out
+        return _scanned_roots(g, f, grid, z, lo, hi, field)
 
     def radius(z):
         with np.errstate(all="ignore"):          # non-finite values of g: refused by _check_samples, silently
@@ -210,19 +196,45 @@ def _implicit_radius(g, lo, hi, field):
         if np.any(~inside):
             out[~inside] = scan(flat[~inside])
         if np.any(inside):
-            zi = flat[inside]
-            r0 = spline(zi)
-            d = 0.02 * (hi - lo)
-            a, b = np.clip(r0 - d, lo, hi), np.clip(r0 + d, lo, hi)
-            ok = np.sign(f(a, zi)) * np.sign(f(b, zi)) <= 0
-            res = np.empty(zi.size)
-            if np.any(ok):
-                res[ok] = bracketed_root(f, a[ok], b[ok], args=(zi[ok],))
-            if np.any(~ok):
-                res[~ok] = scan(zi[~ok])
-            out[inside] = res
+            out[inside] = _guided_roots(f, spline, flat[inside], lo, hi, scan)
         return out.reshape(z.shape)
     return radius
+
+
+def _scanned_roots(g, f, grid, z, lo, hi, field):
+    """The root in ``rho`` of ``g(rho, z) = 0`` at each height ``z``, bracketed on ``grid`` (refused unless
+    exactly one) and polished by Chandrupatla's method on ``f(rho, z) = g(rho=rho, z=z)``."""
+    G = g(rho=grid[None, :], z=z[:, None])
+    s = np.sign(G)
+    change = s[:, :-1] * s[:, 1:] < 0
+    exact = s == 0
+    count = change.sum(axis=1) + exact.sum(axis=1)
+    if np.any(count != 1):
+        i = int(np.argmax(count != 1))
+        raise SpecError(f"{field}: {int(count[i])} roots in rho at z = {z[i]:.6g} within rho_range "
+                        f"[{lo:g}, {hi:g}]; give a rho_range that holds exactly one")
+    out = np.empty(len(z))
+    has_exact = exact.any(axis=1)
+    out[has_exact] = grid[np.argmax(exact[has_exact], axis=1)]
+    rows = np.nonzero(~has_exact)[0]
+    cols = np.argmax(change[rows], axis=1)
+    out[rows] = bracketed_root(f, grid[cols], grid[cols + 1], args=(z[rows],))
+    return out
+
+
+def _guided_roots(f, spline, zi, lo, hi, scan):
+    """The roots of ``f(rho, z) = 0`` at heights ``zi`` bracketed around the guide ``spline(zi)`` (``+- 2 %``
+    of ``[lo, hi]``), by ``scan`` where that bracket holds no sign change."""
+    r0 = spline(zi)
+    d = 0.02 * (hi - lo)
+    a, b = np.clip(r0 - d, lo, hi), np.clip(r0 + d, lo, hi)
+    ok = np.sign(f(a, zi)) * np.sign(f(b, zi)) <= 0
+    res = np.empty(zi.size)
+    if np.any(ok):
+        res[ok] = bracketed_root(f, a[ok], b[ok], args=(zi[ok],))
+    if np.any(~ok):
+        res[~ok] = scan(zi[~ok])
+    return res
 
 
 #: Longest accepted field of a profile table, characters (a double needs at most ~25).
@@ -290,15 +302,8 @@ def read_profile(path, field):
         row = []
         for name, cell in zip(("z", "radius"), cells):
             cell = cell.strip()
-            try:
-                if len(cell) > PROFILE_FIELD_MAX:
-                    raise ValueError
-                x = float(cell)
-            except ValueError:
-                raise SpecError(f"{where}: line {k}: the {name} value is not a number") from None
-            if not math.isfinite(x):
-                raise SpecError(f"{where}: line {k}: the {name} value is not a finite number")
-            row.append(x)
+            value = cell if len(cell) <= PROFILE_FIELD_MAX else None      # a longer cell is no number
+            row.append(finite_number(value, f"{where}: line {k}", text=True, what=f"the {name} value"))
         if row[1] <= 0:
             raise SpecError(f"{where}: line {k}: the radius must be > 0")
         if zs and row[0] <= zs[-1]:

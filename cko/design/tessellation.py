@@ -16,6 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..errors import InvalidParameterError
 from ..model.energy import energy_bar
 from ..model.states import saddle_point
 from ..model.unit import Units, ring_radius
@@ -132,7 +133,7 @@ class Tessellation:
             states = {"deployed": 1, "folded": 2}[states]
         s = np.broadcast_to(np.asarray(states), (self.m,))
         if not np.all((s == 1) | (s == 2)):
-            raise ValueError("states must be 1 (deployed) or 2 (folded) for every layer")
+            raise InvalidParameterError("states must be 1 (deployed) or 2 (folded) for every layer")
         return s
 
     def vertices(self, states=1):
@@ -143,7 +144,7 @@ class Tessellation:
         deployed), 2 (all folded), ``"deployed"``, ``"folded"`` or one value
         per layer.  Mountain creases join vertex ``j`` of ring ``i`` to vertex
         ``j`` of ring ``i + 1``; valley creases join vertex ``j`` of ring
-        ``i + 1`` to vertex ``j - 1`` of ring ``i`` (math notes, chirality).
+        ``i + 1`` to vertex ``j - 1`` of ring ``i`` (``docs/model.md``, "Chirality").
         """
         z = self.ring_heights(states)
         t = self.ring_twists(states)

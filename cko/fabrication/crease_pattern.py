@@ -21,31 +21,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from numbers import Integral, Real
 
 import numpy as np
 import shapely
 
 from .. import tolerances as tol
-from ..design.checks import Check
+from ..check import Check
 from ..errors import FabricationError
-from ..inputs import shorten
+from ..inputs import MAX_LENGTH_MM, Bound, positive_number, shorten
 from ..design.mesh import EDGE_KINDS, LazyGeometry, assignment_from_fold_angle, grid_topology
 from ..model.unit import flat_cell
 
-__all__ = ["Tab", "Label", "Piece", "CreasePattern", "crease_pattern", "is_one_sheet", "A3_MM", "positive_number",
-           "MAX_LENGTH_MM", "MIN_FEATURE_MM", "smallest_feature", "scale_range"]
+__all__ = ["Tab", "Label", "Piece", "CreasePattern", "crease_pattern", "is_one_sheet", "A3_MM", "MIN_FEATURE_MM",
+           "MIN_FEATURE", "smallest_feature", "scale_range"]
 
 #: Default sheet, landscape A3 (mm).
 A3_MM = (420.0, 297.0)
-
-#: Largest length (mm) of any fabrication option (sheet sides, tab, kerf,
-#: perforation, solid thickness, ...) and of any crease at the chosen scale:
-#: 100 m.  No sheet, laser bed or printer comes near it, so a larger value is
-#: a typo (or an attack: a crease of 1e300 mm overflows the layout); and up
-#: to it double precision keeps the layout's rounding (~1e5 mm x 1e-16 per
-#: operation) five orders below :data:`cko.tolerances.DXF_LENGTH_ATOL_MM`.
-MAX_LENGTH_MM = 1e5
 
 #: Smallest feature (mm) a pattern may have: every crease and every facet's
 #: narrowest width (its smallest altitude) at the chosen scale, and the glue
@@ -57,50 +48,10 @@ MAX_LENGTH_MM = 1e5
 #: the re-read check, and it bounds a perforation to 5 segments per mm.
 MIN_FEATURE_MM = 0.1
 
-
-def positive_number(value, name, *, allow_zero=False, at_least=None, at_most=MAX_LENGTH_MM, unit="mm",
-                    prefix="fabrication option"):
-    """``value`` as a float if it is a number the user may give for option ``name``; else FabricationError.
-
-    The one validator of every numeric fabrication option (crease pattern,
-    DXF, solids, :class:`cko.fabrication.fabricate.FabricationOptions`).  A number is an
-    ``int`` or ``float`` (or another real: numpy's, Fraction), never a
-    ``bool`` and never a string: the CLI converts its flags to floats, and a
-    spec's YAML gives numbers, so ``"10"`` is a mistake to report, not to
-    guess at.  It must be finite and positive (``allow_zero``: non-negative),
-    at least ``at_least`` when given, and at most ``at_most`` (default
-    :data:`MAX_LENGTH_MM`, 100 m: a longer length is absurd for paper, laser
-    or printer; ``None`` for no bound, e.g. the scale, whose bound depends on
-    the design: :func:`scale_range`).
-
-    Raises
-    ------
-    FabricationError
-        One line naming ``prefix`` ``name``, the range that works and the value given.
-    """
-    shown = shorten(value)
-    adjective = "a non-negative number" if allow_zero else "positive"
-    hint = f"a number of {unit}" + (f" up to {at_most:.10g}" if at_most is not None else "")
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise FabricationError(f"{prefix} {name!r} must be {adjective}, got {shown} "
-                               f"(a {type(value).__name__}: give {hint})")
-    try:
-        v = float(value)
-    except (OverflowError, ValueError, TypeError):      # an int beyond 1e308
-        v = math.inf if value > 0 else -math.inf
-    if v == math.inf and isinstance(value, Integral):  # a huge int: too large, not "not positive"
-        if at_most is None:
-            raise FabricationError(f"{prefix} {name!r} must be a finite number of {unit}, got {shown}")
-        v = at_most * 2.0
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise FabricationError(f"{prefix} {name!r} must be {adjective}, got {shown} (give {hint})")
-    if at_least is not None and v < at_least:
-        why = " (the smallest feature that can be cut)" if at_least == MIN_FEATURE_MM else ""
-        raise FabricationError(f"{prefix} {name!r} must be at least {at_least:.10g} {unit}{why}, got {shown}")
-    if at_most is not None and v > at_most:
-        why = " (100 m: no sheet, laser or printer is larger)" if at_most == MAX_LENGTH_MM else ""
-        raise FabricationError(f"{prefix} {name!r} must be at most {at_most:.10g} {unit}{why}, got {shown}")
-    return v
+#: :data:`MIN_FEATURE_MM` as the lower :class:`~cko.inputs.Bound` of an option of
+#: :func:`cko.inputs.positive_number` (the longest, :data:`cko.inputs.MAX_LENGTH_MM`,
+#: also bounds every crease at the chosen scale: :func:`scale_range`).
+MIN_FEATURE = Bound(MIN_FEATURE_MM, "the smallest feature that can be cut")
 
 
 def _floor(x, digits=4):
@@ -139,7 +90,7 @@ def scale_range(t):
 
     At the smallest, the design's smallest feature (:func:`smallest_feature`)
     is :data:`MIN_FEATURE_MM`; at the largest, its longest edge is
-    :data:`MAX_LENGTH_MM`.
+    :data:`cko.inputs.MAX_LENGTH_MM`.
     """
     feature, longest = smallest_feature(t)
     return MIN_FEATURE_MM / feature, MAX_LENGTH_MM / longest
@@ -153,12 +104,12 @@ def _check_scale(t, scale):
         raise FabricationError(f"this design cannot be cut at any scale: its smallest feature (shortest crease or "
                                f"narrowest facet) is {feature / longest:.3g} of its longest crease, and creases must "
                                f"be at least {MIN_FEATURE_MM:g} mm and at most {MAX_LENGTH_MM:g} mm long")
-    if scale < lo * (1 - 1e-12):
+    if scale < lo * (1 - tol.SCALE_RANGE_RTOL):
         raise FabricationError(f"fabrication option 'scale_mm' = {scale:g} is too small: the pattern's smallest "
                                f"feature (shortest crease or narrowest facet) would be {scale * feature:.4g} mm, "
                                f"less than the {MIN_FEATURE_MM:g} mm a laser can cut and paper can fold; use a scale "
                                f"of at least {_ceil(lo):g} mm per unit")
-    if scale > hi * (1 + 1e-12):
+    if scale > hi * (1 + tol.SCALE_RANGE_RTOL):
         raise FabricationError(f"fabrication option 'scale_mm' = {scale:g} is too large: the longest crease would be "
                                f"{scale * longest:.3g} mm, more than {MAX_LENGTH_MM / 1e3:g} m; use a scale of at "
                                f"most {_floor(hi):g} mm per unit")
@@ -219,6 +170,10 @@ class Piece:
         Drawn as a fold line: interior edges and the bases of glue tabs.
     boundary : (E,) bool
         On the piece's outline (cut unless a tab's base).
+    join_fold : (E,) float or None
+        Degrees: the fold angle of the 3D edge each edge is glued to (the
+        3D fold angle inside, NaN on the tube's own boundary); gives the
+        tab bases their assignment.
     """
 
     name: str
@@ -238,6 +193,7 @@ class Piece:
     sheet: int = 0
     #: code of the seam tab that glues onto this piece's left boundary
     left_code: str = "S"
+    join_fold: np.ndarray = None
 
     @property
     def crease(self):
@@ -259,11 +215,9 @@ class Piece:
     def _tab_fold(self):
         fold = self.fold_angle.copy()
         for tab in self.tabs:
-            fold[tab.edge] = self._join_fold[tab.edge]
+            fold[tab.edge] = self.join_fold[tab.edge]
         return fold
 
-    # fold angle of the 3D edge each boundary edge is glued to (NaN on the tube's own boundary)
-    _join_fold: np.ndarray = None
     # the cut outline, with the vertices and tabs it was built from (see outline())
     _outline: tuple = field(default=None, repr=False, compare=False)
 
@@ -471,7 +425,7 @@ def _too_big(t, angles, one, scale, smallest, tab, W, H, margin, piece, w, h):
 
     Tabs and margins do not scale and the split of a fan may change, so the
     scale is found on the real layout: halving from a linear estimate until
-    every piece fits, then bisecting (to 1e-4 relative, ~15 layouts) between
+    every piece fits, then bisecting (to ``SCALE_ADVICE_RTOL``, ~15 layouts) between
     a scale that fits and one that does not.  The advice is the largest scale
     of 4 significant digits that fits (each candidate laid out and checked),
     so it is the same whatever scale was asked for.
@@ -490,7 +444,7 @@ def _too_big(t, angles, one, scale, smallest, tab, W, H, margin, piece, w, h):
             raise _sheet_too_small(t, angles, one, smallest, tab, W, H, margin)
         s = max(0.5 * s, smallest)
     lo = s
-    while hi - lo > 1e-4 * lo:
+    while hi - lo > tol.SCALE_ADVICE_RTOL * lo:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
     advice = _floor(lo)                  # the largest 4-digit scale that fits: the same from any start
@@ -529,7 +483,7 @@ def _options(scale_mm, tab_mm, sheet_mm, margin_mm, spacing_mm):
         raise FabricationError(f"fabrication option 'sheet_mm' must be (width, height), got "
                                f"{shorten(sheet_mm)}") from None
     return (positive_number(scale_mm, "scale_mm", at_most=None, unit="mm per unit"),
-            positive_number(tab_mm, "tab_mm", at_least=MIN_FEATURE_MM),
+            positive_number(tab_mm, "tab_mm", at_least=MIN_FEATURE),
             (positive_number(W, "sheet width"), positive_number(H, "sheet height")),
             positive_number(margin_mm, "margin_mm", allow_zero=True),
             positive_number(spacing_mm, "spacing_mm", allow_zero=True))
@@ -554,10 +508,8 @@ def _make_piece(t, P, i0, k0, k1, angles, lengths, name):
         fold3d[sel] = angles[nm][ering[sel], ecol[sel]]
         design_length[sel] = lengths[code][ering[sel]]
     fold = np.where(boundary, np.nan, fold3d)
-    p = Piece(name, (i0, i0 + rows), (k0, k1), verts, vid, topo.faces, topo.edges, kind, ering, fold,
-              design_length, boundary)
-    p._join_fold = fold3d
-    return p
+    return Piece(name, (i0, i0 + rows), (k0, k1), verts, vid, topo.faces, topo.edges, kind, ering, fold,
+                 design_length, boundary, join_fold=fold3d)
 
 
 def _overlaps(polys):
@@ -702,7 +654,7 @@ def _orient(p, free_w, free_h):
         pts = np.asarray(outline.exterior.coords) @ R.T
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         w, h = hi - lo
-        fits = w <= free_w + 1e-9 and h <= free_h + 1e-9
+        fits = w <= free_w + tol.NEST_FIT_ATOL_MM and h <= free_h + tol.NEST_FIT_ATOL_MM
         cand = (not fits, h, ang, lo, w, h)
         if best is None or cand[:2] < best[:2]:
             best = cand
@@ -726,9 +678,9 @@ def _nest(pieces, placed, W, H, margin, spacing):
     sheet, x, y, shelf_h = 0, 0.0, 0.0, 0.0
     for k in order:
         p, w, h = placed[k]
-        if x > 0 and x + w > free_w + 1e-9:
+        if x > 0 and x + w > free_w + tol.NEST_FIT_ATOL_MM:
             x, y, shelf_h = 0.0, y + shelf_h + spacing, 0.0
-        if y > 0 and y + h > free_h + 1e-9:
+        if y > 0 and y + h > free_h + tol.NEST_FIT_ATOL_MM:
             sheet, x, y, shelf_h = sheet + 1, 0.0, 0.0, 0.0
         p.transform(np.eye(2), np.array([margin + x, margin + y]))
         p.sheet = sheet

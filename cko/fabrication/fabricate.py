@@ -10,22 +10,28 @@ solid (only when a solid is wanted) from the facet mesh of its state.  The 3D
 geometry lives in one :class:`~cko.design.mesh.LazyGeometry`: each piece is built on
 first use and shared, never built twice.
 
-Files written into the design's directory:
+Each file format is a module of :mod:`cko.fabrication.exchange` with one
+signature, ``write(job, directory) -> Written`` (paths, checks, notes), and
+one line in :data:`~cko.fabrication.exchange.formats.FORMATS`;
+:func:`fabricate_design` builds the crease pattern once and loops over the
+formats the job wants.  Files written into the design's directory:
 
 ``crease_pattern.dxf`` (or ``crease_pattern_<k>.dxf``, one per sheet)
-    Laser-cutter DXF, mm (:mod:`cko.fabrication.exchange.dxf`).
+    Laser-cutter DXF, mm (format ``dxf``, :mod:`cko.fabrication.exchange.dxf`).
 ``pattern.fold``
-    FOLD 1.2 crease pattern + folded form (:mod:`cko.fabrication.exchange.fold`).
+    FOLD 1.2 crease pattern + folded form (format ``fold``, :mod:`cko.fabrication.exchange.fold`).
 ``pattern.png``, ``model.png``
-    Previews (:mod:`cko.fabrication.preview`).
+    Previews (format ``png``, :mod:`cko.fabrication.exchange.png`, drawn by :mod:`cko.fabrication.preview`).
 ``model.stl`` (and ``model.3mf``)
-    3D-printable solid, mm (:mod:`cko.fabrication.solid`): by default for non-developable
+    3D-printable solid, mm (format ``stl``, :mod:`cko.fabrication.exchange.stl`, built by
+    :mod:`cko.fabrication.solid`): by default for non-developable
     designs, which cannot be folded from one sheet.
 
 ``fabrication.json``
     The record of the run: ``files`` (the authoritative list of what
     fabricate wrote), ``options``, ``notes``, ``seconds`` (total) and
-    ``seconds_by_output``, ``status``, ``reason``, ``checks_failed``.
+    ``seconds_by_output`` (``"crease pattern"`` and one entry per format), ``status``, ``reason``,
+    ``checks_failed``.
 
 Every file is built in a work directory (``DIR/.cko-tmp.<random>.fabricate``),
 verified, and only when every check passed moved into place (a failed check
@@ -38,33 +44,29 @@ options, files, notes and timings.  The run holds the directory's lock
 
 Files are removed only if they are outputs of an earlier run: names listed
 in ``fabrication.json`` that are outputs of this command
-(:func:`is_output_name`: plain basenames, regular files inside the
-directory), and that this run did not write again.  A ``design.json`` is
+(:func:`~cko.fabrication.exchange.formats.is_output_name`, from the formats'
+own file names: plain basenames, regular files inside the directory), and that this run did not write again.  A ``design.json`` is
 checked before it is used (:mod:`cko.design.record`).
 """
 
 from __future__ import annotations
 
 import os
-import re
 import stat
 import time
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from .crease_pattern import A3_MM, crease_pattern, is_one_sheet
-from .exchange.dxf import DxfOptions, write_dxf
+from ..check import failed
+from .exchange.dxf import DxfOptions
 from ..errors import FabricationError, VerificationError
 from ..files import (OutputError, directory_lock, output_error, remove_stale_temporaries, work_directory,
                     write_json)
-from .exchange.fold import fold_document, write_fold
+from .exchange.formats import FORMATS, FabricationJob, Written, is_output_name
 from ..design.mesh import LazyGeometry
 
 __all__ = ["FabricationOptions", "FabricationResult", "fabricate", "fabricate_design", "DEFAULT_SCALE_MM",
            "SHEETS_MM", "parse_sheet", "is_output_name", "remove_outputs"]
-
-#: Every name ``cko fabricate`` writes: the only names it ever removes.
-_OUTPUT_NAME = re.compile(r"^(crease_pattern(_[1-9][0-9]{0,5})?\.dxf|pattern\.fold|pattern\.png|model\.png|"
-                          r"model\.stl|model\.3mf)$")
 
 #: Millimetres per design length unit when neither the option nor the spec's
 #: ``fabrication.scale_mm`` gives one.
@@ -76,20 +78,14 @@ SHEETS_MM = {"A2": (594.0, 420.0), "A3": A3_MM, "A4": (297.0, 210.0), "letter": 
 
 SOLID_CHOICES = ("shell", "hinged", "truss", "none")
 
-#: Bars thinner than this radius (mm) are noted as hard to print: 0.8 mm
-#: diameter is about two extrusion widths of a 0.4 mm FDM nozzle.
-PRINTABLE_BAR_RADIUS_MM = 0.4
-
-
 def parse_sheet(text):
     """A sheet size ``(width, height)`` mm from ``"WxH"`` (mm), a name in :data:`SHEETS_MM` or two numbers.
 
-    Each side is checked by :func:`cko.fabrication.crease_pattern.positive_number` (a
+    Each side is checked by :func:`cko.inputs.positive_number` (a
     number, positive, at most 100 m); whether the design fits is
     :func:`cko.fabrication.crease_pattern.crease_pattern`'s question.
     """
-    from .crease_pattern import positive_number
-    from ..inputs import shorten
+    from ..inputs import positive_number, shorten
 
     bad = FabricationError(f"fabrication option 'sheet_mm': sheet size must be WxH in mm (e.g. 420x297) or one of "
                            f"{sorted(SHEETS_MM)}, got {shorten(text)}")
@@ -138,7 +134,7 @@ class FabricationOptions:
     the spec's ``fabrication`` block and of ``cko fabricate``'s flags.
 
     Every option is checked on construction (:class:`~cko.errors.FabricationError`
-    naming it): each number by :func:`cko.fabrication.crease_pattern.positive_number` (a
+    naming it): each number by :func:`cko.inputs.positive_number` (a
     number, not a bool or string; ``sheet_mm`` may also be ``"WxH"`` or a name
     of :data:`SHEETS_MM`).  The limits that depend on the design (the scale's
     range, a sheet or kerf too big for the pattern) are checked where the
@@ -155,15 +151,15 @@ class FabricationOptions:
     solid_parameters: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        """Check every option (FabricationError naming it): numbers by :func:`cko.fabrication.crease_pattern.positive_number`."""
-        from .crease_pattern import MIN_FEATURE_MM, positive_number
-        from ..inputs import shorten
+        """Check every option (FabricationError naming it): numbers by :func:`cko.inputs.positive_number`."""
+        from .crease_pattern import MIN_FEATURE
+        from ..inputs import positive_number, shorten
 
         if self.scale_mm is not None:               # its range depends on the design: crease_pattern checks it
             object.__setattr__(self, "scale_mm", positive_number(self.scale_mm, "scale_mm", at_most=None,
                                                                  unit="mm per unit"))
         object.__setattr__(self, "sheet_mm", parse_sheet(self.sheet_mm))
-        object.__setattr__(self, "tab_mm", positive_number(self.tab_mm, "tab_mm", at_least=MIN_FEATURE_MM))
+        object.__setattr__(self, "tab_mm", positive_number(self.tab_mm, "tab_mm", at_least=MIN_FEATURE))
         if not isinstance(self.state, str) or self.state not in ("deployed", "folded"):
             raise FabricationError(f"fabrication option 'state' must be 'deployed' or 'folded', got "
                                    f"{shorten(self.state)}")
@@ -240,18 +236,6 @@ class FabricationResult:
         return all(c.passed for c in self.checks)
 
 
-def is_output_name(name):
-    """Whether ``name`` is a plain basename ``cko fabricate`` writes (``crease_pattern.dxf``,
-    ``crease_pattern_<k>.dxf``, ``pattern.fold``, ``pattern.png``, ``model.png``, ``model.stl``, ``model.3mf``).
-
-    Examples
-    --------
-    >>> [is_output_name(x) for x in ("model.stl", "crease_pattern_2.dxf", "../model.stl", "/tmp/pattern.png")]
-    [True, True, False, False]
-    """
-    return isinstance(name, str) and _OUTPUT_NAME.match(name) is not None
-
-
 def remove_outputs(directory, names):
     """Remove the files ``directory/<name>`` of ``names`` that are outputs of ``cko fabricate``; return their names.
 
@@ -285,6 +269,11 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
                      progress=None):
     """Write the fabrication files of tessellation ``t`` into ``directory``.
 
+    The crease pattern is built and checked once; then every format of
+    :data:`~cko.fabrication.exchange.formats.FORMATS` the job wants writes
+    and verifies its files in a work directory (:func:`_write_formats`), and
+    the files are moved into place only when every check passed.
+
     Parameters
     ----------
     t : Tessellation
@@ -301,6 +290,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     Returns
     -------
     FabricationResult
+        ``seconds`` per output: ``"crease pattern"`` and one entry per format written.
 
     Raises
     ------
@@ -313,9 +303,18 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
         Another cko process is writing ``directory``.
     OutputError
         ``directory`` cannot be written.
+
+    Examples
+    --------
+    >>> import os, shutil, tempfile, cko
+    >>> spec = {"name": "one", "kind": "energy", "n": 8, "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}
+    >>> d = tempfile.mkdtemp()
+    >>> r = fabricate_design(cko.solve(spec).tessellation, d, options=FabricationOptions(scale_mm=40.0, solid="none"))
+    >>> sorted(os.listdir(d)), r.passed
+    (['crease_pattern.dxf', 'model.png', 'pattern.fold', 'pattern.png'], True)
+    >>> shutil.rmtree(d)
     """
     say = progress or (lambda msg: None)
-    states = _states(options.state)
     scale = DEFAULT_SCALE_MM if options.scale_mm is None else options.scale_mm
     if developable is None:
         developable = is_one_sheet(t)
@@ -323,107 +322,84 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     if solid_mode not in SOLID_CHOICES:
         raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, "
                                f"got {solid_mode!r}")
-    solid_opts = options.solid_options(solid_mode) if solid_mode != "none" else None
+    settings = dict(name=name, scale_mm=scale, states=_states(options.state), options=options,
+                    solid_mode=solid_mode,
+                    solid_options=options.solid_options(solid_mode) if solid_mode != "none" else None)
     directory = os.fspath(directory)
     with directory_lock(directory, create=True):
         remove_stale_temporaries(directory)                   # left by a killed run
         try:
             with work_directory(directory, "fabricate") as work:
                 try:
-                    checks, names, notes, seconds = _build(t, work, name, options, scale, states, solid_mode,
-                                                           solid_opts, say)
+                    written, seconds = _write_formats(t, work, settings, say)
                 except VerificationError as exc:              # name the file, not the work directory
                     raise VerificationError(str(exc).replace(work + os.sep, "")) from None
-                _require_passed(checks)
-                for fname in names:                           # nothing in the way: no move fails half-way
-                    final = os.path.join(directory, fname)
-                    if os.path.isdir(final) and not os.path.islink(final):
-                        raise OutputError(f"{final}: cannot write: a directory is in the way")
-                # everything verified: move into place, replacing what an earlier run left
-                files = []
-                for fname in names:
-                    final = os.path.join(directory, fname)
-                    os.replace(os.path.join(work, fname), final)
-                    files.append(final)
+                _require_passed(written.checks)
+                files = _move_into_place([os.path.basename(p) for p in written.paths], work, directory)
         except OSError as exc:
             raise output_error(directory, exc) from None
     opts = replace(options, scale_mm=scale, solid=solid_mode).flat()
-    return FabricationResult(files, checks, notes, seconds, opts)
+    return FabricationResult(files, written.checks, written.notes, seconds, opts)
 
 
-def _build(t, work, name, options, scale, states, solid_mode, solid_opts, say):
-    """Write and verify every output in ``work``; return ``(checks, names, notes, seconds)``."""
-    dxf_opts = options.dxf
-    seconds, checks, names, notes = {}, [], [], []
+def _write_formats(t, work, settings, say):
+    """Build the crease pattern, then write and verify every wanted format in ``work``.
+
+    Returns
+    -------
+    (Written, dict)
+        Everything written (the crease pattern's checks and notes first) and
+        the seconds per output.
+    """
+    seconds = {}
     geometry = LazyGeometry(t)                                # 3D geometry, built on first use, shared
     clock = time.perf_counter()
     say("crease pattern")
-    cp = crease_pattern(t, scale_mm=scale, states=states, tab_mm=options.tab_mm, sheet_mm=options.sheet_mm,
-                        geometry=geometry)
-    checks += cp.checks
-    notes += cp.notes
+    options = settings["options"]
+    cp = crease_pattern(t, scale_mm=settings["scale_mm"], states=settings["states"], tab_mm=options.tab_mm,
+                        sheet_mm=options.sheet_mm, geometry=geometry)
     seconds["crease pattern"] = time.perf_counter() - clock
-    _require_passed(checks)                                   # a wrong pattern: stop before writing files
+    _require_passed(cp.checks)                                # a wrong pattern: stop before writing files
+    job = FabricationJob(t, cp, geometry, **settings)
+    written = Written([], list(cp.checks), list(cp.notes))
+    for fmt in FORMATS.values():
+        if fmt.is_wanted(job):
+            clock = time.perf_counter()
+            say(f"{fmt.name.upper()} ({fmt.description})")
+            written = written + fmt.write(job, work)
+            seconds[fmt.name] = time.perf_counter() - clock
+    unexpected = [x for x in map(os.path.basename, written.paths) if not is_output_name(x)]
+    if unexpected:                                            # pragma: no cover (a format writing a name not its own)
+        raise FabricationError(f"internal: output name(s) {unexpected} are not the names of their formats")
+    return written, seconds
 
-    clock = time.perf_counter()
-    say(f"DXF ({cp.sheets} sheet{'s' if cp.sheets > 1 else ''})")
-    for s in range(cp.sheets):
-        fname = "crease_pattern.dxf" if cp.sheets == 1 else f"crease_pattern_{s + 1}.dxf"
-        title = f"cko {name}: sheet {s + 1} of {cp.sheets}, {scale:g} mm per unit, {dxf_opts.crease} creases"
-        for c in write_dxf(cp, os.path.join(work, fname), sheet=s, options=dxf_opts, title=title):
-            checks.append(_tagged(c, fname))
-        names.append(fname)
-    seconds["dxf"] = time.perf_counter() - clock
 
-    clock = time.perf_counter()
-    say("FOLD")
-    checks.append(write_fold(fold_document(cp, t, states=states, title=f"cko {name}", geometry=geometry),
-                             os.path.join(work, "pattern.fold")))
-    names.append("pattern.fold")
-    seconds["fold"] = time.perf_counter() - clock
+def _move_into_place(names, work, directory):
+    """Move the verified files ``names`` from ``work`` into ``directory``; return their final paths.
 
-    clock = time.perf_counter()
-    say("previews")
-    from .preview import plot_model, plot_pattern
-
-    plot_pattern(cp, os.path.join(work, "pattern.png"))
-    plot_model(t, os.path.join(work, "model.png"), scale_mm=scale, geometry=geometry)
-    names += ["pattern.png", "model.png"]
-    seconds["previews"] = time.perf_counter() - clock
-
-    if solid_opts is not None:
-        clock = time.perf_counter()
-        say(f"solid ({solid_mode})")
-        from .exchange.stl import write_solid
-        from .solid import make_solid
-
-        solid = make_solid(geometry.facet_mesh(states), scale_mm=scale, options=solid_opts)
-        checks += solid.checks
-        if solid_mode == "truss" and solid.options.bar_radius_mm < PRINTABLE_BAR_RADIUS_MM:
-            notes.append(f"truss bars of radius {solid.options.bar_radius_mm:.3g} mm (limited by the design's "
-                         f"clearances at {scale:g} mm per unit) are thinner than {PRINTABLE_BAR_RADIUS_MM:g} mm, "
-                         "which most printers need: use a larger scale")
-        names += [os.path.basename(p) for p in write_solid(solid, work)]
-        seconds["solid"] = time.perf_counter() - clock
-    unexpected = [x for x in names if not is_output_name(x)]
-    if unexpected:                                            # pragma: no cover (a new output: name it above)
-        raise FabricationError(f"internal: output name(s) {unexpected} are not in cko.fabrication.fabricate's list")
-    return checks, names, notes, seconds
+    Checked first that no directory is in the way, so no move fails half-way.
+    """
+    for fname in names:
+        final = os.path.join(directory, fname)
+        if os.path.isdir(final) and not os.path.islink(final):
+            raise OutputError(f"{final}: cannot write: a directory is in the way")
+    files = []
+    for fname in names:                                       # replacing what an earlier run left
+        final = os.path.join(directory, fname)
+        os.replace(os.path.join(work, fname), final)
+        files.append(final)
+    return files
 
 
 def _require_passed(checks):
     """Raise :class:`VerificationError` (with the ``checks``) naming every failed check."""
-    failed = [c for c in checks if not c.passed]
-    if failed:
-        exc = VerificationError(f"{len(failed)} fabrication check{'s' if len(failed) > 1 else ''} failed: "
-                                + "; ".join(f"{c.name}: {c.value:.6g} (tolerance {c.tolerance:.6g})" for c in failed)
+    bad = failed(checks)
+    if bad:
+        exc = VerificationError(f"{len(bad)} fabrication check{'s' if len(bad) > 1 else ''} failed: "
+                                + "; ".join(f"{c.name}: {c.value:.6g} (tolerance {c.tolerance:.6g})" for c in bad)
                                 + "; nothing moved into place")
         exc.checks = list(checks)
         raise exc
-
-
-def _tagged(check, fname):
-    return replace(check, name=f"{fname}: {check.name}")
 
 
 def fabricate(directory, *, options=None, progress=None, **overrides):
@@ -449,44 +425,36 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
         message names the file and the field), or the request is impossible.
     VerificationError
         A file or a check failed: nothing moved into place, no record changed.
-    BusyError
-        Another cko process is writing ``directory``.
-    OutputError
-        ``directory`` cannot be written.
+    BusyError, OutputError
+        As :func:`fabricate_design`.
+
+    Examples
+    --------
+    >>> import os, shutil, tempfile, cko
+    >>> from cko.files import write_json
+    >>> d = tempfile.mkdtemp()
+    >>> write_json(os.path.join(d, "design.json"), cko.solve(
+    ...     {"name": "one", "kind": "energy", "n": 8, "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}).to_dict())
+    >>> r = fabricate(d, scale_mm=40.0, solid="none")
+    >>> r.record["files"], r.record["status"]
+    (['crease_pattern.dxf', 'pattern.fold', 'pattern.png', 'model.png'], 'ok')
+    >>> shutil.rmtree(d)
     """
-    from ..design.record import (RECORD_FILE, check_design, design_path, design_tessellation, not_made,
-                                read_fabrication_record, read_json_object)
+    from ..design.record import RECORD_FILE, design_path
+    from ..status import Status
 
     t0 = time.perf_counter()
     directory = os.fspath(directory)
     path = design_path(directory)
-
-    def prepare(options):
-        design = read_json_object(path)
-        if not_made(design):
-            raise FabricationError(f"design {design.get('name')!r} was not made ({design['status']}: "
-                                   f"{design.get('reason', '')}): nothing to fabricate")
-        check_design(design, path)
-        t = design_tessellation(design, path)
-        previous = read_fabrication_record(directory)
-        if previous is None:                                  # a directory fabricated before fabrication.json
-            legacy = design.get("fabrication", {}).get("files")
-            previous = {"files": [f for f in legacy if isinstance(f, str)] if isinstance(legacy, list) else []}
-        if options is None:
-            options = FabricationOptions.from_spec(design.get("spec", {}), **overrides)
-        elif any(v is not None for v in overrides.values()):
-            options = FabricationOptions.from_spec({"fabrication": {**options.flat(), **overrides}})
-        return design, t, previous, options
-
-    prepare(options)                      # refuse a bad input before touching the directory (not even its mtime)
+    _prepare(directory, path, options, overrides)  # refuse a bad input before touching the directory (not its mtime)
     with directory_lock(directory):
-        design, t, previous, options = prepare(options)       # again under the lock: what this run uses
+        design, t, previous, options = _prepare(directory, path, options, overrides)   # again under the lock
         result = fabricate_design(t, directory, name=design.get("name", "design"),
                                   developable=bool(design.get("developable", False)), options=options,
                                   progress=progress)
         made = [os.path.basename(p) for p in result.files]
         remove_outputs(directory, [f for f in previous.get("files", []) if f not in made])
-        result.record = {"name": design.get("name", os.path.basename(os.path.normpath(directory))), "status": "ok",
+        result.record = {"name": design.get("name", os.path.basename(os.path.normpath(directory))), "status": Status.OK,
                          "reason": "", "files": made, "notes": result.notes, "checks_failed": [],
                          "options": result.options, "seconds": time.perf_counter() - t0,
                          "seconds_by_output": result.seconds}
@@ -497,3 +465,30 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
                                  "seconds": result.seconds}
         write_json(path, design)
     return result
+
+
+def _prepare(directory, path, options, overrides):
+    """Read and check what a run of :func:`fabricate` uses: ``(design, tessellation, previous record, options)``.
+
+    ``previous`` is the earlier run's ``fabrication.json`` (or, for a
+    directory fabricated before that file existed, design.json's list of
+    files); ``options`` those given, else the spec's with ``overrides``.
+    """
+    from ..design.record import (check_design, design_tessellation, not_made, read_fabrication_record,
+                                 read_json_object)
+
+    design = read_json_object(path)
+    if not_made(design):
+        raise FabricationError(f"design {design.get('name')!r} was not made ({design['status']}: "
+                               f"{design.get('reason', '')}): nothing to fabricate")
+    check_design(design, path)
+    t = design_tessellation(design, path)
+    previous = read_fabrication_record(directory)
+    if previous is None:                                      # a directory fabricated before fabrication.json
+        legacy = design.get("fabrication", {}).get("files")
+        previous = {"files": [f for f in legacy if isinstance(f, str)] if isinstance(legacy, list) else []}
+    if options is None:
+        options = FabricationOptions.from_spec(design.get("spec", {}), **overrides)
+    elif any(v is not None for v in overrides.values()):
+        options = FabricationOptions.from_spec({"fabrication": {**options.flat(), **overrides}})
+    return design, t, previous, options

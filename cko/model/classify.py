@@ -3,7 +3,9 @@
 The *classification* counts and names the stable states actually found by
 :func:`cko.model.states.stable_states`; the *case* (1, 2, 3(i), 3(ii), 3(iii)) is
 the paper's geometric criterion, comparing the folded-flat twist ``phi_f``
-(``c~(0, phi_f) = c``) with ``phi_s``, ``phi0``, ``phi1`` and ``phi2``.  The
+(the stationary point of the folded-flat energy (2.10),
+:func:`cko.model.folded_flat.folded_flat_twist` with ``stationary=True``; see
+``docs/model.md``) with ``phi_s``, ``phi0``, ``phi1`` and ``phi2``.  The
 cases presuppose a zero-energy state; where there is none the case is
 ``None`` and the classification says the paper's cases do not apply.
 """
@@ -62,7 +64,8 @@ def case_code(units: Units):
     Case 1: ``c = c_fs`` (to ``GEOMETRY_RTOL``); case 2: ``c > c_fs``; case 3:
     ``c < c_fs``, split by ``phi_f`` against ``phi0``, ``phi1``, ``phi2``:
     3(i) ``phi2 <= phi_f``, 3(ii) ``phi0 < phi_f < phi2``, 3(iii)
-    ``phi1 <= phi_f <= phi0``.  ``-1`` where no zero-energy state exists.
+    ``phi1 <= phi_f <= phi0`` (ties within ``CASE_TWIST_ATOL`` go to 3(i) and 3(iii)).  ``-1`` where no
+    zero-energy state exists.
     """
     units = units.normalized             # dimensionless result: compare in the natural length unit
     h, phi = zero_energy_states(units)
@@ -72,7 +75,7 @@ def case_code(units: Units):
     p2 = np.where(np.isnan(phi[..., 1]), p1, phi[..., 1])  # merged (lambda = 1): phi2 = phi1
     # phi2 may exist as an angle while h2^2 < 0; use the angle from (2.17) itself.
     p2 = np.where(np.isnan(phi[..., 1]) & has_zero, units.phi_s - p1, p2)
-    atol = tol.ANGLE_ATOL
+    atol = tol.CASE_TWIST_ATOL
     code = np.full(units.shape, -1, dtype=np.int8)
     ff = units.is_flat_foldable
     code = np.where(units.c > units.c_fs, 1, code)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..tolerances import CONTINUATION_TOL
+from ..tolerances import CONTINUATION_EXIT_RTOL, CONTINUATION_STEP_RTOL, CONTINUATION_TOL
 
 __all__ = ["trace_curve"]
 
@@ -41,7 +41,8 @@ def _correct(fun, y, t, yp, fscale, iters=8):
         except np.linalg.LinAlgError:
             return None, k
         y = y + dy
-        if np.hypot(*dy) <= 1e-13 * (1.0 + np.hypot(*y)) and abs(fun(y)[0]) <= CONTINUATION_TOL * fscale:
+        if (np.hypot(*dy) <= CONTINUATION_STEP_RTOL * (1.0 + np.hypot(*y))
+                and abs(fun(y)[0]) <= CONTINUATION_TOL * fscale):
             return y, k
     f, _ = fun(y)
     return (y, iters) if abs(f) <= CONTINUATION_TOL * fscale * 1e3 else (None, iters)
@@ -66,7 +67,7 @@ def _exit_point(fun, y, t, step, lo, hi, fscale):
             b = m
         else:
             a, z_in = m, z
-        if b - a <= 1e-15 * step:
+        if b - a <= CONTINUATION_EXIT_RTOL * step:
             break
     return np.clip(z_in, lo, hi)
 

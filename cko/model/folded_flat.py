@@ -103,15 +103,7 @@ def folded_flat_stationary_points(units: Units):
     """
     units = units.normalized             # angles only: the scan runs in the natural length unit
     flat = units.ravel()
-    N = flat.size
-    pf = folded_flat_twist(flat)
-    pd = kinematic_twist(flat, flat.d, 2.0 * np.pi / flat.n)
-    lo = np.clip(np.minimum(pf, pd), 0.0, flat.phi_s)
-    hi = np.clip(np.maximum(pf, pd), 0.0, flat.phi_s)
-    M = tol.EDGE_SCAN_POINTS
-    t = np.linspace(0.0, 1.0, M)
-    grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-    args = (flat.n[:, None], flat.c[:, None], flat.d[:, None], flat.rR[:, None], flat.ring_offset_sq[:, None])
+    grid, args = _torque_scan_grid(flat)
     with np.errstate(divide="ignore", invalid="ignore"):
         G, dG = _edge_torque_and_slope(grid, *args)
     sG = np.sign(G)
@@ -121,17 +113,7 @@ def folded_flat_stationary_points(units: Units):
     roots_x = [grid[rows, cols]]
     change = sG[:, :-1] * sG[:, 1:] < 0.0
     r1, c1 = np.nonzero(change)
-    same = (sG[:, :-1] * sG[:, 1:] > 0.0) & (np.sign(dG[:, :-1]) * np.sign(dG[:, 1:]) < 0.0)
-    r2, c2 = np.nonzero(same)
-    if r2.size:
-        sub = tuple(np.broadcast_to(a, grid.shape)[r2, c2] for a in args)
-        xm = bracketed_root(_edge_torque_slope, grid[r2, c2], grid[r2, c2 + 1], args=sub)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gm = _edge_torque(xm, *sub)
-        flip = np.sign(gm) * sG[r2, c2] < 0.0
-        r2, c2, xm = r2[flip], c2[flip], xm[flip]
-    else:
-        xm = np.empty(0)
+    r2, c2, xm = _root_pair_cells(grid, args, sG, dG)
     b_u = np.concatenate([r1, r2, r2])
     b_lo = np.concatenate([grid[r1, c1], grid[r2, c2], xm])
     b_hi = np.concatenate([grid[r1, c1 + 1], xm, grid[r2, c2 + 1]])
@@ -141,8 +123,42 @@ def folded_flat_stationary_points(units: Units):
             x = bracketed_root(_edge_torque, b_lo, b_hi, args=sub)
         roots_u.append(b_u)
         roots_x.append(x)
-    ru = np.concatenate(roots_u)
-    rx = np.concatenate(roots_x)
+    out = _roots_by_unit(np.concatenate(roots_u), np.concatenate(roots_x), flat.size)
+    return out.reshape(units.shape + (out.shape[-1],))
+
+
+def _torque_scan_grid(flat: Units):
+    """The scan of :func:`folded_flat_stationary_points`: ``(N, EDGE_SCAN_POINTS)`` twists from ``min(phi_f,
+    phi_d)`` to ``max(phi_f, phi_d)`` (clipped to ``[0, phi_s]``), and the ``(N, 1)`` arguments of the torque."""
+    pf = folded_flat_twist(flat)
+    pd = kinematic_twist(flat, flat.d, 2.0 * np.pi / flat.n)
+    lo = np.clip(np.minimum(pf, pd), 0.0, flat.phi_s)
+    hi = np.clip(np.maximum(pf, pd), 0.0, flat.phi_s)
+    M = tol.EDGE_SCAN_POINTS
+    t = np.linspace(0.0, 1.0, M)
+    grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+    args = (flat.n[:, None], flat.c[:, None], flat.d[:, None], flat.rR[:, None], flat.ring_offset_sq[:, None])
+    return grid, args
+
+
+def _root_pair_cells(grid, args, sG, dG):
+    """Scan cells holding a pair of roots: the torque keeps its sign at both ends, its slope changes sign,
+    and the torque at the slope's root has the other sign.  Returns the cells' rows and columns and that
+    extremum's twist (which splits the cell into two brackets)."""
+    same = (sG[:, :-1] * sG[:, 1:] > 0.0) & (np.sign(dG[:, :-1]) * np.sign(dG[:, 1:]) < 0.0)
+    r2, c2 = np.nonzero(same)
+    if not r2.size:
+        return r2, c2, np.empty(0)
+    sub = tuple(np.broadcast_to(a, grid.shape)[r2, c2] for a in args)
+    with np.errstate(divide="ignore", invalid="ignore"):     # c~ = 0 at phi = 0 when a = b: an infinite slope
+        xm = bracketed_root(_edge_torque_slope, grid[r2, c2], grid[r2, c2 + 1], args=sub)
+        gm = _edge_torque(xm, *sub)
+    flip = np.sign(gm) * sG[r2, c2] < 0.0
+    return r2[flip], c2[flip], xm[flip]
+
+
+def _roots_by_unit(ru, rx, N):
+    """``(N, K)`` array of the roots ``rx`` of units ``ru``, each row sorted and NaN padded (``K >= 1``)."""
     counts = np.bincount(ru, minlength=N)
     K = max(1, int(counts.max()) if N else 1)
     out = np.full((N, K), np.nan)
@@ -152,4 +168,4 @@ def folded_flat_stationary_points(units: Units):
         start = np.concatenate([[0], np.cumsum(counts)[:-1]])
         slot = np.arange(ru.size) - start[ru]
         out[ru, slot] = rx
-    return out.reshape(units.shape + (K,))
+    return out

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import tolerances as tol
 from .continuation import trace_curve
 from .energy import crease_lengths, energy_bar, energy_gradient, energy_hessian
 from .folded_flat import folded_flat_stationary_points
@@ -174,7 +175,7 @@ def _trace_all(units: Units, fun, seeds, fscale):
     for h, p in seeds:
         y = np.array([h / c, p])
         # a seed on an already traced branch (the chord error of a step is < 1e-4)
-        if any(_distance_to_polyline(b, y) < 1e-4 for b in branches):
+        if any(_distance_to_polyline(b, y) < tol.LANDSCAPE_SEED_ATOL for b in branches):
             continue
         pts = trace_curve(fun, y, lo, hi, fscale=fscale)
         if len(pts) > 1:

@@ -111,8 +111,8 @@ def barrier_map(n, c, h2, ratio, h1) -> BarrierMap:
     """Figure 7: barrier of the bistable unit with mountain crease ``c`` and
     zero-energy heights ``h1``, ``h2``, over a grid of ``a/b`` and ``h1``.
 
-    For given ``rho = a/b`` the unit follows in closed form (math notes,
-    reduction 1): with ``X = R^2`` and ``k = (h1^2 - h2^2)/(4 rho cos(pi/n))``,
+    For given ``rho = a/b`` the unit follows in closed form (``docs/model.md``,
+    "The barrier map of figure 7"): with ``X = R^2`` and ``k = (h1^2 - h2^2)/(4 rho cos(pi/n))``,
     (3.2)-(3.5) give ``cos(phi1 + pi/n) = k/X`` and
     ``(1 + rho^2) X - C = 2 rho sin(pi/n) sqrt(X^2 - k^2)`` with
     ``C = 2 rho k cos(pi/n) + c^2 - h1^2``, a quadratic in ``X`` once squared.

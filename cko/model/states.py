@@ -350,54 +350,82 @@ def stable_states(units: Units) -> StateSet:
 
 
 def _stable_states(units: Units) -> StateSet:
-    shape = units.shape
-    # --- candidate minima: (h, phi, kind, valid) columns
-    cand_h, cand_phi, cand_kind, cand_ok = [], [], [], []
-
-    def add(h, phi, kind, ok):
-        cand_h.append(np.broadcast_to(np.asarray(h, float), shape))
-        cand_phi.append(np.broadcast_to(np.asarray(phi, float), shape))
-        cand_kind.append(kind)
-        cand_ok.append(np.broadcast_to(ok, shape))
-
+    """:func:`stable_states` of at most :data:`BATCH` units in their natural length unit."""
     hz, pz = zero_energy_states(units)
-    for k in range(2):
-        add(hz[..., k], pz[..., k], ZERO, ~np.isnan(hz[..., k]))
+    cand = [(hz[..., k], pz[..., k], ZERO, ~np.isnan(hz[..., k])) for k in range(2)]   # (h, phi, kind, valid)
+    h0, phi0, e0, is_saddle, prestressed = _interior_candidate(units)
+    cand.append(prestressed)
+    folded, fold_phi, fold_e = _folded_flat_candidates(units)
+    cand += folded
+    cand += _contact_candidates(units)
+    # maxima of the reduced energy (see _passes): the saddle and folded-flat
+    # points that are maxima along phi and minima along h
+    pass_phi = [np.where(is_saddle, phi0, np.nan)] + fold_phi
+    pass_e = [np.where(is_saddle, e0, np.nan)] + fold_e
+    H, P, K, OK = _candidate_columns(cand, units.shape)
+    _drop_coincident(units, H, P, K, OK)
+    Hm, Pm, E, Km = _sorted_states(units, H, P, K, OK)
+    pass_energy, pass_phi = _passes(Pm, np.stack(pass_phi, axis=-1), np.stack(pass_e, axis=-1))
+    return StateSet(
+        h=Hm, phi=Pm, energy=E, kind=Km,
+        saddle_h=np.where(is_saddle, h0, np.nan), saddle_phi=np.where(is_saddle, phi0, np.nan),
+        saddle_energy=np.where(is_saddle, e0, np.nan), h0=h0,
+        pass_energy=pass_energy, pass_phi=pass_phi,
+    )
 
+
+def _interior_candidate(units: Units):
+    """The point ``(h0, phi0)``: ``h0, phi0``, its energy, whether it is a saddle, and its candidate
+    ``(h, phi, PRESTRESSED, valid)`` (valid where it is a strict minimum)."""
     h0, phi0 = saddle_point(units)
     has0 = ~np.isnan(h0)
     h0f = np.where(has0, h0, 1.0)
     type0 = _saddle_point_type(units, h0f)
     e0 = energy_bar(units, h0f, phi0)
-    add(h0f, phi0, PRESTRESSED, has0 & (type0 == 1))
-    is_saddle = has0 & (type0 == -1)
+    return h0, phi0, e0, has0 & (type0 == -1), (h0f, phi0, PRESTRESSED, has0 & (type0 == 1))
 
-    # maxima of the reduced energy (see _passes): the saddle and folded-flat
-    # points that are maxima along phi and minima along h
-    pass_phi = [np.where(is_saddle, phi0, np.nan)]
-    pass_e = [np.where(is_saddle, e0, np.nan)]
+
+def _folded_flat_candidates(units: Units):
+    """Candidates ``(0, phi, FOLDED, valid)`` at the roots of (2.10) on ``h = 0`` (valid where a strict
+    minimum), and the twists and energies of those roots that are maxima along ``phi`` and minima along ``h``
+    (NaN elsewhere), one array per root."""
+    cand, pass_phi, pass_e = [], [], []
     pe = folded_flat_stationary_points(units)
     for k in range(pe.shape[-1]):
         p = pe[..., k]
         okp = ~np.isnan(p)
         pf = np.where(okp, p, 0.0)
-        add(0.0, pf, FOLDED, okp & (_hessian_type(units, 0.0, pf) == 1))
+        cand.append((0.0, pf, FOLDED, okp & (_hessian_type(units, 0.0, pf) == 1)))
         hh, _, pp = energy_hessian(units, 0.0, pf)
         top = okp & (hh > 0.0) & (pp < 0.0)
         pass_phi.append(np.where(top, pf, np.nan))
         pass_e.append(np.where(top, energy_bar(units, 0.0, pf), np.nan))
+    return cand, pass_phi, pass_e
 
-    for wall, sign in ((np.zeros(shape), 1.0), (units.phi_s, -1.0)):
+
+def _contact_candidates(units: Units):
+    """Candidates ``(h, wall, CONTACT, valid)`` on the walls ``phi = 0`` and ``phi = phi_s``: the root of
+    (2.9) along the wall, valid where the torque pushes into the wall."""
+    cand = []
+    for wall, sign in ((np.zeros(units.shape), 1.0), (units.phi_s, -1.0)):
         hw, _ = balance_height(units, wall)
         _, gphi = energy_gradient(units, hw, wall)
         pushes = sign * gphi > tol.GRADIENT_RTOL * _torque_scale(units, hw, wall)
-        add(hw, wall, CONTACT, pushes)
+        cand.append((hw, wall, CONTACT, pushes))
+    return cand
 
-    H = np.stack(cand_h, axis=-1)
-    P = np.stack(cand_phi, axis=-1)
-    K = np.broadcast_to(np.array(cand_kind), H.shape).copy()
-    OK = np.stack(cand_ok, axis=-1).copy()
-    # --- merge coincident candidates (keep the one of highest precedence)
+
+def _candidate_columns(cand, shape):
+    """``H, P, K, OK``: heights, twists, kinds and validity of the candidates, ``shape + (C,)`` arrays."""
+    H = np.stack([np.broadcast_to(np.asarray(h, float), shape) for h, _, _, _ in cand], axis=-1)
+    P = np.stack([np.broadcast_to(np.asarray(phi, float), shape) for _, phi, _, _ in cand], axis=-1)
+    K = np.broadcast_to(np.array([kind for _, _, kind, _ in cand]), H.shape).copy()
+    OK = np.stack([np.broadcast_to(ok, shape) for _, _, _, ok in cand], axis=-1).copy()
+    return H, P, K, OK
+
+
+def _drop_coincident(units: Units, H, P, K, OK):
+    """Merge coincident candidates (in place in ``OK``): keep the one of highest precedence (lowest kind)."""
     scale = np.sqrt(units.length_scale_sq)[..., None]
     m = H.shape[-1]
     for i in range(m):
@@ -408,12 +436,16 @@ def _stable_states(units: Units) -> StateSet:
                    (np.abs(P[..., i] - P[..., j]) <= tol.STATE_MERGE_RTOL)
             worse = (K[..., j] > K[..., i]) | ((K[..., j] == K[..., i]) & (j > i))
             OK[..., j] &= ~(same & OK[..., i] & worse)
+
+
+def _sorted_states(units: Units, H, P, K, OK):
+    """``h, phi, energy, kind`` of the valid candidates, sorted by phi, then by h descending, compacted to
+    the largest count (NaN and ``NONE`` padded)."""
     Hm = np.where(OK, H, np.nan)
     Pm = np.where(OK, P, np.nan)
     E = np.where(OK, energy_bar(units.expand(), np.where(OK, H, 0.0), np.where(OK, P, 0.0)), np.nan)
     E = np.where(OK & (K == ZERO), np.abs(E), E)
     Km = np.where(OK, K, NONE)
-    # --- sort by phi, then by h descending; compact to the max count
     order = np.lexsort((-np.nan_to_num(Hm, nan=-np.inf), np.nan_to_num(Pm, nan=np.inf)), axis=-1)
 
     def take(A):
@@ -421,14 +453,7 @@ def _stable_states(units: Units) -> StateSet:
 
     Hm, Pm, E, Km = take(Hm), take(Pm), take(E), take(Km)
     width = max(1, int(np.max(np.sum(Km >= 0, axis=-1), initial=0)))
-    Hm, Pm, E, Km = Hm[..., :width], Pm[..., :width], E[..., :width], Km[..., :width]
-    pass_energy, pass_phi = _passes(Pm, np.stack(pass_phi, axis=-1), np.stack(pass_e, axis=-1))
-    return StateSet(
-        h=Hm, phi=Pm, energy=E, kind=Km,
-        saddle_h=np.where(is_saddle, h0, np.nan), saddle_phi=np.where(is_saddle, phi0, np.nan),
-        saddle_energy=np.where(is_saddle, e0, np.nan), h0=h0,
-        pass_energy=pass_energy, pass_phi=pass_phi,
-    )
+    return Hm[..., :width], Pm[..., :width], E[..., :width], Km[..., :width]
 
 
 def _passes(state_phi, top_phi, top_energy):

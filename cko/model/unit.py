@@ -1,6 +1,6 @@
 """Geometry of a CKO unit: one layer of ``n`` congruent quadrilateral cells.
 
-Conventions (``../shared/design/math-notes.md``): lengths in any consistent
+Conventions (``docs/model.md``, "Conventions"): lengths in any consistent
 unit (the results scale with them), angles in radians.  A cell has bottom edge
 ``b``, top edge ``a``, two mountain creases ``c`` and the angle ``beta``
 between the bottom edge and a mountain crease; the valley crease is the
@@ -206,10 +206,9 @@ def is_valid_unit(n, a, b, c, beta):
     return ok
 
 
-def _describe(index, value):
+def _describe(value):
     # the shortest digits that read back as the value: 1e-301, not 1.0000000000000001e-301; 4, not 4.0
-    text = repr(float(value)).removesuffix(".0")
-    return text if index is None else f"{text} (unit {index})"
+    return repr(float(value)).removesuffix(".0")
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,7 +293,7 @@ class Units:
         for name, value, ok, cond in checks:
             if not np.all(ok):
                 where, i = _first_bad(~ok)
-                raise InvalidUnitError(f"{name} = {_describe(None, float(value.flat[i]))}{where} "
+                raise InvalidUnitError(f"{name} = {_describe(float(value.flat[i]))}{where} "
                                        f"violates the condition {cond}")
         a, c, d = self.a, self.c, self.d
         exists = (d < a + c) & (d > np.abs(c - a))

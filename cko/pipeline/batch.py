@@ -7,7 +7,7 @@ verification) becomes the record's ``status`` and ``reason``, not an
 exception, so one bad design does not stop the others.  Files are written
 atomically; placeholders say why a preview is missing.
 
-Statuses, in the order a summary sorts them: :data:`STATUSES`.
+Statuses: :class:`cko.status.Status` (:data:`STATUSES`: their values, in the order a summary lists them).
 """
 
 from __future__ import annotations
@@ -19,16 +19,13 @@ import time
 
 from ..errors import BusyError, CkoError, FabricationError, InfeasibleDesignError, SpecError, VerificationError
 from ..files import atomic_path, directory_lock, remove_stale_temporaries, write_json
+from ..status import Status
 
 __all__ = ["STATUSES", "solve_entry", "fabricate_entry", "analyze_entry", "write_placeholder", "read_json"]
 
-#: ``ok``: made and every check passed; ``check failed``: made, a check failed
-#: (the record names it); ``infeasible``: no design satisfies the spec;
-#: ``invalid``: the spec is refused; ``fabrication refused``: the files cannot
-#: be made as asked (e.g. a piece larger than the sheet); ``error``: an
-#: unexpected exception (a bug: the reason names it, the traceback is in the
-#: entry's log); ``skipped``: nothing to fabricate (the design was not made).
-STATUSES = ("ok", "check failed", "infeasible", "invalid", "fabrication refused", "error", "skipped")
+#: The values of :class:`cko.status.Status` (what each means and who sets it), in the order a summary lists
+#: them: ``ok``, ``check failed``, ``infeasible``, ``invalid``, ``fabrication refused``, ``error``, ``skipped``.
+STATUSES = tuple(s.value for s in Status)
 
 
 def _unexpected(exc):
@@ -39,7 +36,7 @@ def _unexpected(exc):
     traceback.print_exception(exc, file=sys.stderr)
     from ..inputs import shorten
 
-    return {"status": "error", "reason": f"unexpected {type(exc).__name__}: {shorten(str(exc), 200)[1:-1]} "
+    return {"status": Status.ERROR, "reason": f"unexpected {type(exc).__name__}: {shorten(str(exc), 200)[1:-1]} "
                                          "(a bug in cko: the traceback is in this entry's log)"}
 
 
@@ -68,17 +65,17 @@ def _solve_entry(solve, spec, directory):
     try:
         result = solve(spec)
     except InfeasibleDesignError as exc:
-        record = {"name": spec.get("name"), "kind": spec.get("kind"), "status": "infeasible", "reason": str(exc),
+        record = {"name": spec.get("name"), "kind": spec.get("kind"), "status": Status.INFEASIBLE, "reason": str(exc),
                   "spec": spec}
     except CkoError as exc:
-        record = {"name": spec.get("name"), "kind": spec.get("kind"), "status": "invalid", "reason": str(exc),
+        record = {"name": spec.get("name"), "kind": spec.get("kind"), "status": Status.INVALID, "reason": str(exc),
                   "spec": spec}
     except Exception as exc:                                  # a bug: this entry fails, the batch goes on
         record = {"name": spec.get("name"), "kind": spec.get("kind"), **_unexpected(exc), "spec": spec}
     else:
         record = result.to_dict()
         failed = [c.name for c in result.checks if not c.passed]
-        record["status"] = "check failed" if failed else "ok"
+        record["status"] = Status.CHECK_FAILED if failed else Status.OK
         record["reason"] = "; ".join(failed)
     record["seconds"] = time.perf_counter() - t0
     write_json(os.path.join(directory, "design.json"), record)
@@ -139,27 +136,27 @@ def fabricate_entry(directory, **options):
             design = read_json_object(os.path.join(directory, DESIGN_FILE))
         except CkoError as exc:
             design = None
-            record.update(status="fabrication refused", reason=str(exc))
+            record.update(status=Status.FABRICATION_REFUSED, reason=str(exc))
         if design is not None:
             if isinstance(design.get("name"), str):
                 record["name"] = name = design["name"]
             if not_made(design):
-                record.update(status="skipped", reason=f"design {design['status']}: {design.get('reason', '')}")
+                record.update(status=Status.SKIPPED, reason=f"design {design['status']}: {design.get('reason', '')}")
             else:
                 try:
                     result = fabricate(directory, **options)
                 except (FabricationError, SpecError) as exc:
-                    record.update(status="fabrication refused", reason=str(exc))
+                    record.update(status=Status.FABRICATION_REFUSED, reason=str(exc))
                 except VerificationError as exc:
-                    record.update(status="check failed", reason=f"verification failed: {exc}",
+                    record.update(status=Status.CHECK_FAILED, reason=f"verification failed: {exc}",
                                   checks_failed=[c.name for c in getattr(exc, "checks", []) if not c.passed])
                 except BusyError:
                     raise
                 except Exception as exc:                  # a bug: this entry fails, the batch goes on
                     record.update(_unexpected(exc))
                 else:
-                    record = {**result.record, "status": "ok", "reason": ""}
-        if record["status"] != "ok":                          # nothing made: no earlier output stays claimed
+                    record = {**result.record, "status": Status.OK, "reason": ""}
+        if record["status"] != Status.OK:                     # nothing made: no earlier output stays claimed
             try:
                 earlier = (read_fabrication_record(directory) or {}).get("files", [])
             except CkoError:
@@ -188,20 +185,20 @@ def _analyze_entry(analyze_unit, figure_energy_landscape, spec, directory):
     args = (spec["n"], spec["a"], spec["b"], spec["c"], spec["beta"])
     try:
         record = {"name": spec["name"], "kind": "unit", **analyze_unit(*args).to_dict()}
-        record["status"], record["reason"] = "ok", ""
+        record["status"], record["reason"] = Status.OK, ""
     except CkoError as exc:
-        record = {"name": spec["name"], "kind": "unit", "status": "invalid", "reason": str(exc)}
+        record = {"name": spec["name"], "kind": "unit", "status": Status.INVALID, "reason": str(exc)}
     except Exception as exc:                                  # a bug: this entry fails, the batch goes on
         record = {"name": spec["name"], "kind": "unit", **_unexpected(exc)}
     png = os.path.join(directory, "landscape.png")
-    if record["status"] == "ok":
+    if record["status"] == Status.OK:
         try:
             with atomic_path(png) as tmp:
                 figure_energy_landscape(tmp, *args)
         except Exception as exc:                              # the analysis stands; the picture says why not
             failure = _unexpected(exc)
-            record.update(status="error", reason=f"landscape: {failure['reason']}")
-    if record["status"] != "ok":
+            record.update(status=Status.ERROR, reason=f"landscape: {failure['reason']}")
+    if record["status"] != Status.OK:
         write_placeholder(png, f"{spec['name']}: no landscape", record["reason"])
     record["seconds"] = time.perf_counter() - t0
     write_json(os.path.join(directory, "analysis.json"), record)

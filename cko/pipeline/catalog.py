@@ -105,6 +105,19 @@ def catalog_specs(data, *, source="catalog", defaults=None, base_dir=None):
     SpecError
         The catalog is malformed or an entry is invalid (names catalog, design and field).
     """
+    designs, own = _catalog_parts(data, source)
+    base = merge_defaults(defaults or {}, own)
+    out, seen = {}, {}
+    for key, entry in designs.items():
+        name, spec = _entry_spec(key, entry, base, source)
+        _check_unique(name, seen, source)
+        _resolve_profile(spec, base_dir)
+        out[name] = spec
+    return out
+
+
+def _catalog_parts(data, source):
+    """The ``designs:`` mapping of a parsed catalog and its own ``defaults:`` (``{}`` if none), checked."""
     if data is None:
         raise SpecError(f"{source} is empty; {_SHAPE}")
     if not isinstance(data, dict):
@@ -128,31 +141,30 @@ def catalog_specs(data, *, source="catalog", defaults=None, base_dir=None):
     if "name" in own:
         raise SpecError(f"{source}: field 'defaults.name': a design is named by its key in 'designs:', "
                         "not by a default")
-    base = merge_defaults(defaults or {}, own)
-    out, seen = {}, {}
-    for key, entry in designs.items():
-        if isinstance(key, bool) or not isinstance(key, (str, int)):
-            raise SpecError(f"{source}: design {shorten(key, 40)}: a design name is a string, not {_what(key)}")
-        name = str(key)
-        shown = shorten(name)
-        if not isinstance(entry, dict):
-            raise SpecError(f"{source}: design {shown}: a spec must be a mapping, got {type(entry).__name__}")
-        if "name" in entry and entry["name"] != name:
-            raise SpecError(f"{source}: design {shown}: field 'name': {shorten(entry['name'])} differs from its key")
-        spec = merge_defaults(base, {**entry, "name": name})
-        if spec.get("kind") == "unit":
-            spec.pop("fabrication", None)          # units are analysed, never fabricated
-        try:
-            validate_spec(spec, name=name)
-        except SpecError as exc:
-            raise SpecError(f"{source}: {exc}") from None
-        if name.casefold() in RESERVED:
-            raise SpecError(f"{source}: design {shown}: field 'name': {shown} is reserved: the workflow writes "
-                            f"outputs/{name.casefold()} itself (reserved: {', '.join(RESERVED)})")
-        _check_unique(name, seen, source)
-        _resolve_profile(spec, base_dir)
-        out[name] = spec
-    return out
+    return designs, own
+
+
+def _entry_spec(key, entry, base, source):
+    """``(name, spec)`` of the catalog entry ``key: entry`` merged over the defaults ``base``, validated."""
+    if isinstance(key, bool) or not isinstance(key, (str, int)):
+        raise SpecError(f"{source}: design {shorten(key, 40)}: a design name is a string, not {_what(key)}")
+    name = str(key)
+    shown = shorten(name)
+    if not isinstance(entry, dict):
+        raise SpecError(f"{source}: design {shown}: a spec must be a mapping, got {type(entry).__name__}")
+    if "name" in entry and entry["name"] != name:
+        raise SpecError(f"{source}: design {shown}: field 'name': {shorten(entry['name'])} differs from its key")
+    spec = merge_defaults(base, {**entry, "name": name})
+    if spec.get("kind") == "unit":
+        spec.pop("fabrication", None)          # units are analysed, never fabricated
+    try:
+        validate_spec(spec, name=name)
+    except SpecError as exc:
+        raise SpecError(f"{source}: {exc}") from None
+    if name.casefold() in RESERVED:
+        raise SpecError(f"{source}: design {shown}: field 'name': {shown} is reserved: the workflow writes "
+                        f"outputs/{name.casefold()} itself (reserved: {', '.join(RESERVED)})")
+    return name, spec
 
 
 def load_catalogs(paths, *, defaults=None):

@@ -43,6 +43,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _number(text):
+    """A number flag of ``cko fabricate``, any float (NaN too): its range is the option's
+    (:func:`cko.inputs.positive_number`, via :class:`~cko.fabrication.fabricate.FabricationOptions`)."""
     try:
         return float(text)
     except ValueError:
@@ -51,19 +53,15 @@ def _number(text):
 
 def _cells(text):
     """``--n``: an integer ``3 <= n <= n_max()`` (the design schema's maximum); 6.5, 1e15, nan, inf refused."""
-    import math
-
+    from ..inputs import finite_float
     from ..model.unit import n_max
 
     try:
         value = int(text)
     except ValueError:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"n = {text!r} is not an integer") from None
-        if not (math.isfinite(x) and x == math.floor(x)):
-            raise argparse.ArgumentTypeError(f"n = {text} is not an integer") from None
+        x = finite_float(text, text=True)
+        if x is None or x != int(x):
+            raise argparse.ArgumentTypeError(f"n = {text.strip()} is not an integer") from None
         value = int(x)
     if not 3 <= value <= n_max():
         raise argparse.ArgumentTypeError(f"n = {text.strip()} violates the condition 3 <= n <= {n_max()} "
@@ -73,11 +71,10 @@ def _cells(text):
 
 def _finite_number(name):
     """A length or angle of ``cko analyze``: a finite number (NaN and inf are invalid input, not a unit)."""
+    from ..inputs import finite_number
+
     def parse(text):
-        x = _number(text)
-        if x != x or x in (float("inf"), float("-inf")):
-            raise argparse.ArgumentTypeError(f"{name} = {text.strip()} is not a finite number")
-        return x
+        return finite_number(text, text=True, error=argparse.ArgumentTypeError, what=f"{name} = {text.strip()}")
     return parse
 
 

@@ -63,9 +63,21 @@ def figure_energy_landscape(path, n=6, a=1.0, b=2.0, c=5.0, beta=1.5):
     hs = [s.h for s in r.stable_states] + ([r.saddle.h] if r.saddle else [])
     hlo, hhi = max(0.0, min(hs) - 0.6), max(hs) + 0.4
     surf = energy_surface(units, nh=241, nphi=241, hmax=hhi)
-    keep = surf.h >= hlo
     T, S = tension_paths(units), torsion_paths(units)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    _plot_energy_surface(fig, ax, surf, (hlo, hhi), T, S, r, float(units.phi_s))
+    ax.set_title(f"Energy surface, n={n}, a={a:g}, b={b:g}, c={c:g}, beta={beta:g} rad")
+    _plot_path_energies(bx, T, S)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _plot_energy_surface(fig, ax, surf, hlim, T, S, r, phi_s):
+    """Figure 5(a) on ``ax``: log-energy contours over the heights ``hlim = (hlo, hhi)``, the tension paths
+    ``T`` and torsion paths ``S``, the stable states and the saddle of the analysis ``r`` (``phi_s``: the
+    largest twist, rad)."""
+    keep = surf.h >= hlim[0]
     E = surf.energy[keep]
     cs = ax.contourf(surf.phi, surf.h[keep], np.log10(E + 1e-8), levels=30, cmap="viridis")
     fig.colorbar(cs, ax=ax, label="log10(U/(EA c) + 1e-8)")
@@ -75,20 +87,24 @@ def figure_energy_landscape(path, n=6, a=1.0, b=2.0, c=5.0, beta=1.5):
         ax.plot(p.phi, p.h, "w--", lw=1.6, label="torsion path dU/dh = 0")
     for s in r.stable_states:
         ax.plot(s.phi, s.h, "o", color="orange", ms=8, mec="k")
-        left = s.phi > 0.5 * float(units.phi_s)
+        left = s.phi > 0.5 * phi_s
         ax.annotate(f"({s.h:.4f}, {s.phi:.4f})", (s.phi, s.h), textcoords="offset points",
                     xytext=(-8 if left else 8, 8), ha="right" if left else "left", color="w")
     if r.saddle:
         ax.plot(r.saddle.phi, r.saddle.h, "X", color="red", ms=9, mec="k")
         ax.annotate(f"saddle ({r.saddle.h:.4f}, pi/{np.pi / r.saddle.phi:.3g})", (r.saddle.phi, r.saddle.h),
                     textcoords="offset points", xytext=(6, -14), color="w")
-    ax.set_ylim(hlo, hhi)
+    ax.set_ylim(*hlim)
     ax.set_xlabel("relative twist phi (rad)")
     ax.set_ylabel("height h (length units)")
     hd, lb = ax.get_legend_handles_labels()
     uniq = dict(zip(lb, hd))
     ax.legend(uniq.values(), uniq.keys(), loc="lower left", fontsize=8)
-    ax.set_title(f"Energy surface, n={n}, a={a:g}, b={b:g}, c={c:g}, beta={beta:g} rad")
+
+
+def _plot_path_energies(bx, T, S):
+    """Figure 5(b) on ``bx``: the energy along the tension paths ``T`` (against h) and the torsion paths ``S``
+    (against phi, on a twin axis)."""
     for p in T:
         bx.plot(p.h, p.energy, "r-", label="tension: energy vs h")
     bx.set_xlabel("height h (length units)  [tension]")
@@ -101,9 +117,6 @@ def figure_energy_landscape(path, n=6, a=1.0, b=2.0, c=5.0, beta=1.5):
     h1, l1 = bx.get_legend_handles_labels()
     h2, l2 = bx2.get_legend_handles_labels()
     bx.legend(h1[:1] + h2[:1], l1[:1] + l2[:1], loc="upper right")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def figure_tension_curves(path, a=1.0, b=2.0, beta=1.5, ns=(6, 8, 10), cs=(2.9, 3.0, 3.1, 3.2, 3.3)):

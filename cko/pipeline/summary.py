@@ -12,8 +12,9 @@ import html
 import os
 from collections import Counter
 
-from .batch import STATUSES, read_json
+from .batch import read_json
 from ..files import atomic_path
+from ..status import Status
 
 __all__ = ["COLUMNS", "summary_rows", "write_summary_csv", "write_summary_html"]
 
@@ -30,10 +31,10 @@ def _fmt(x, spec=".3g"):
 def _design_row(name, directory):
     d = read_json(os.path.join(directory, "design.json"))
     fab_path = os.path.join(directory, "fabrication.json")
-    fab = read_json(fab_path) if os.path.exists(fab_path) else {"status": "skipped", "reason": "not fabricated"}
-    status, reason = d.get("status", "ok"), d.get("reason", "")
-    if status in ("ok", "check failed") and fab["status"] not in ("ok",):
-        if fab["status"] != "skipped" or status == "ok":
+    fab = read_json(fab_path) if os.path.exists(fab_path) else {"status": Status.SKIPPED, "reason": "not fabricated"}
+    status, reason = d.get("status", Status.OK), d.get("reason", "")
+    if status in (Status.OK, Status.CHECK_FAILED) and fab["status"] != Status.OK:
+        if fab["status"] != Status.SKIPPED or status == Status.OK:
             status, reason = fab["status"], fab.get("reason", "")
     layers = d.get("layers") or []
     fit = d.get("fit") or {}
@@ -52,7 +53,7 @@ def _design_row(name, directory):
 
 def _unit_row(name, directory):
     a = read_json(os.path.join(directory, "analysis.json"))
-    ok = a.get("status") == "ok"
+    ok = a.get("status") == Status.OK
     return {
         "design": name, "kind": "unit", "status": a.get("status", ""),
         "reason": a.get("classification", "") if ok else a.get("reason", ""),
@@ -103,7 +104,7 @@ def write_summary_html(rows, path, *, title="cko batch summary", root="."):
     counts = Counter(r["status"] for r in rows)
     parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
              f"<style>{_STYLE}</style></head><body>", f"<h1>{html.escape(title)}</h1>",
-             "<p>" + ", ".join(f"<b>{counts[s]}</b> {s}" for s in STATUSES if counts[s]) +
+             "<p>" + ", ".join(f"<b>{counts[s]}</b> {s}" for s in Status if counts[s]) +
              f" &mdash; {len(rows)} entries. Lengths in design units, barriers U/(EA c<sub>1</sub>), "
              "times in seconds.</p>", "<table><thead><tr>"]
     head = ["design", "preview", "kind", "status", "reason", "layers", "cells / layer", "ring error",

@@ -18,6 +18,7 @@ raised.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -26,13 +27,14 @@ import numpy as np
 import shapely
 
 from ... import tolerances as tol
-from ...design.checks import Check
-from ..crease_pattern import MIN_FEATURE_MM, _ceil, _floor, positive_number
+from ...check import Check, failed, tagged
+from ..crease_pattern import MIN_FEATURE, MIN_FEATURE_MM, _ceil, _floor
 from ...errors import FabricationError, VerificationError
 from ...files import atomic_path
-from ...inputs import shorten
+from ...inputs import positive_number, shorten
+from .formats import Written
 
-__all__ = ["COLOUR_PROFILES", "DxfOptions", "write_dxf", "verify_dxf", "perforation", "check_cuttable",
+__all__ = ["COLOUR_PROFILES", "DxfOptions", "write", "write_dxf", "verify_dxf", "perforation", "check_cuttable",
            "kerf_problem"]
 
 #: ACI colours per layer.  ``standard``: red mountain, blue valley (ORIPA,
@@ -68,7 +70,7 @@ class DxfOptions:
         A name in :data:`COLOUR_PROFILES` or a mapping layer -> ACI colour.
 
     Every length is a number of mm checked by
-    :func:`cko.fabrication.crease_pattern.positive_number` (at most 100 m).
+    :func:`cko.inputs.positive_number` (at most 100 m).
     """
 
     crease: str = "line"
@@ -82,7 +84,7 @@ class DxfOptions:
         if not isinstance(self.crease, str) or self.crease not in ("line", "perforated"):
             raise FabricationError(f"DXF option 'crease' must be 'line' or 'perforated', got {shorten(self.crease)}")
         for name in ("cut_mm", "bridge_mm"):
-            object.__setattr__(self, name, positive_number(getattr(self, name), name, at_least=MIN_FEATURE_MM,
+            object.__setattr__(self, name, positive_number(getattr(self, name), name, at_least=MIN_FEATURE,
                                                            prefix="DXF option"))
         for name in ("vertex_margin_mm", "kerf_mm"):
             object.__setattr__(self, name, positive_number(getattr(self, name), name, allow_zero=True,
@@ -185,7 +187,7 @@ def _largest_kerf(pattern, kerf_mm):
     """The largest kerf below ``kerf_mm`` that :func:`kerf_problem` accepts (bisection, 3 digits, rounded down)."""
     lo, hi = 0.0, kerf_mm
     for _ in range(60):
-        if hi - lo <= 1e-4 * hi:
+        if hi - lo <= tol.KERF_ADVICE_RTOL * hi:
             break
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if kerf_problem(pattern, mid) is None else (lo, mid)
@@ -247,10 +249,22 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
     by :func:`verify_dxf`, then renamed: no half-written or unverified file
     ever carries the final name.
 
+    Parameters
+    ----------
+    pattern : CreasePattern
+        The crease pattern (mm).
+    path : str or path
+        The DXF file to write.
+    sheet : int
+        Which sheet of the pattern (0-based).
+    options : DxfOptions
+    title : str or None
+        A line of text on the NOTES layer at the sheet's top left.
+
     Returns
     -------
-    list of Check
-        The verifications (all passed).
+    Written
+        ``paths`` ``[path]``, ``checks`` the verifications (all passed).
 
     Raises
     ------
@@ -258,12 +272,60 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
         Options the pattern cannot be cut with (:func:`check_cuttable`); nothing is written.
     VerificationError
         The re-read file does not match the pattern (the file is removed).
+
+    Examples
+    --------
+    >>> import os, tempfile, cko
+    >>> t = cko.solve({"name": "one", "kind": "energy", "n": 8,
+    ...                "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}).tessellation
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     w = write_dxf(cko.crease_pattern(t, scale_mm=40.0), os.path.join(d, "cp.dxf"))
+    ...     os.path.basename(w.paths[0]), len(w.checks), all(c.passed for c in w.checks)
+    ('cp.dxf', 9, True)
     """
     check_cuttable(pattern, options)
-    colours = options.colour_map()
     outlines, creases, layers, lengths, labels = _sheet_content(pattern, sheet, options)
-    doc = ezdxf.new("R2010", setup=True, units=ezdxf.units.MM)
-    doc.header["$INSUNITS"] = 4
+    doc = _document(pattern, outlines, creases, layers, labels, options, title)
+    auditor = doc.audit()
+    if auditor.has_errors:
+        raise VerificationError(f"{path}: ezdxf audit found {len(auditor.errors)} errors before writing")
+    with atomic_path(path) as tmp:
+        doc.saveas(tmp)
+        checks = verify_dxf(tmp, outlines=outlines, creases=creases, layers=layers, lengths=lengths,
+                            sheet_mm=pattern.sheet_mm, options=options)
+        bad = failed(checks)
+        if bad:
+            raise VerificationError(f"{path}: DXF verification failed: " + "; ".join(
+                f"{c.name}: {c.value:g} (tolerance {c.tolerance:g})" for c in bad))
+    return Written([os.fspath(path)], checks)
+
+
+def write(job, directory):
+    """The DXF format's writer (:mod:`~cko.fabrication.exchange.formats`): one verified file per sheet.
+
+    Writes ``crease_pattern.dxf``, or ``crease_pattern_<k>.dxf`` for
+    ``k = 1..sheets`` when the pattern needs several sheets, each titled with
+    the design's name, the sheet, the scale and the crease style; every check
+    is named after its file.
+
+    Returns
+    -------
+    Written
+    """
+    cp, opts = job.pattern, job.options.dxf
+    out = Written([], [])
+    for s in range(cp.sheets):
+        fname = "crease_pattern.dxf" if cp.sheets == 1 else f"crease_pattern_{s + 1}.dxf"
+        title = f"cko {job.name}: sheet {s + 1} of {cp.sheets}, {job.scale_mm:g} mm per unit, {opts.crease} creases"
+        w = write_dxf(cp, os.path.join(directory, fname), sheet=s, options=opts, title=title)
+        out = out + Written(w.paths, [tagged(c, fname) for c in w.checks])
+    return out
+
+
+def _document(pattern, outlines, creases, layers, labels, options, title):
+    """The ezdxf document of one sheet: layers, outlines, creases (lines or perforations), labels, title."""
+    colours = options.colour_map()
+    doc = ezdxf.new("R2010", setup=True, units=ezdxf.units.MM)      # sets $INSUNITS = 4 (mm)
     doc.header["$MEASUREMENT"] = 1
     for name, aci in colours.items():
         doc.layers.add(name, color=aci, linetype="CONTINUOUS", lineweight=0)
@@ -285,21 +347,10 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
         msp.add_text(lb.text, height=lb.height, rotation=lb.angle, dxfattribs=attribs("NOTES")).set_placement(
             tuple(lb.xy), align=ezdxf.enums.TextEntityAlignment.MIDDLE_CENTER)
     if title:
-        W, H = pattern.sheet_mm
-        msp.add_text(title, height=3.0, dxfattribs=attribs("NOTES")).set_placement((2.0, H - 2.0),
-                                                                                   align=ezdxf.enums.TextEntityAlignment.TOP_LEFT)
-    auditor = doc.audit()
-    if auditor.has_errors:
-        raise VerificationError(f"{path}: ezdxf audit found {len(auditor.errors)} errors before writing")
-    with atomic_path(path) as tmp:
-        doc.saveas(tmp)
-        checks = verify_dxf(tmp, outlines=outlines, creases=creases, layers=layers, lengths=lengths,
-                            sheet_mm=pattern.sheet_mm, options=options)
-        failed = [c for c in checks if not c.passed]
-        if failed:
-            raise VerificationError(f"{path}: DXF verification failed: " + "; ".join(
-                f"{c.name}: {c.value:g} (tolerance {c.tolerance:g})" for c in failed))
-    return checks
+        _, H = pattern.sheet_mm
+        msp.add_text(title, height=3.0, dxfattribs=attribs("NOTES")).set_placement(
+            (2.0, H - 2.0), align=ezdxf.enums.TextEntityAlignment.TOP_LEFT)
+    return doc
 
 
 def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=DxfOptions()):
@@ -318,56 +369,70 @@ def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=Dx
     Returns
     -------
     list of Check
+        Units, audit, entities and colours, outlines (closed, simple, areas),
+        creases (layer and length), nothing drawn twice, creases inside their
+        outlines, everything on the sheet.
     """
     try:
         doc = ezdxf.readfile(path)           # the strict reader: a structural fault is a failed check
     except (OSError, ezdxf.DXFError) as exc:
         return [Check(f"DXF re-read ({type(exc).__name__}: {exc})", False, 1, 0)]
-    auditor = doc.audit()
     atol = tol.DXF_LENGTH_ATOL_MM
-    colours = options.colour_map()
-    checks = [Check("DXF units are mm ($INSUNITS = 4; value is $INSUNITS)", doc.header.get("$INSUNITS") == 4,
-                    doc.header.get("$INSUNITS", 0), 4),
-              Check("DXF re-read without audit errors (errors)", not auditor.has_errors, len(auditor.errors), 0)]
     msp = doc.modelspace()
+    checks = _header_checks(doc, msp, options.colour_map())
+    shapes = [shapely.Polygon(np.asarray(e.get_points("xy"))) for e in msp.query("LWPOLYLINE")]
+    checks += _outline_checks(msp, shapes, outlines)
+    lines = list(msp.query("LINE"))
+    seg = np.array([[(e.dxf.start.x, e.dxf.start.y), (e.dxf.end.x, e.dxf.end.y)] for e in lines]).reshape(-1, 2, 2)
+    checks.append(_crease_check(seg, np.array([e.dxf.layer for e in lines]), creases, layers, lengths, options, atol))
+    # nothing drawn twice: creases and outline edges pairwise share no length
+    allseg = np.concatenate([seg] + [np.stack([c[:-1], c[1:]], axis=1)
+                                     for c in (np.asarray(s.exterior.coords) for s in shapes)])
+    dup = _overlapping_pairs(allseg, atol)
+    checks.append(Check("DXF segments drawn once (overlapping pairs)", dup == 0, dup, 0))
+    union = shapely.union_all(shapes).buffer(atol) if shapes else shapely.Polygon()
+    outside = int(np.sum(~shapely.covered_by(shapely.linestrings(seg), union))) if len(seg) else 0
+    checks.append(Check("DXF creases inside their outline (outside)", outside == 0, outside, 0))
+    off = _overhang(allseg.reshape(-1, 2), sheet_mm)
+    checks.append(Check("DXF geometry on the sheet (max overhang, mm)", off <= atol, off, atol))
+    return checks
+
+
+def _header_checks(doc, msp, colours):
+    """Units mm, no audit errors, only LINE/LWPOLYLINE/TEXT on known layers with their layer's colour."""
+    auditor = doc.audit()
     bad_entities = [e for e in msp if e.dxftype() not in ("LINE", "LWPOLYLINE", "TEXT")
                     or e.dxf.layer not in colours or e.dxf.color != colours[e.dxf.layer]]
-    checks.append(Check("DXF entities LINE/LWPOLYLINE/TEXT on known layers with their layer's colour (others)",
-                        not bad_entities, len(bad_entities), 0))
-    # outlines
-    polys = [e for e in msp.query("LWPOLYLINE")]
+    return [Check("DXF units are mm ($INSUNITS = 4; value is $INSUNITS)", doc.header.get("$INSUNITS") == 4,
+                  doc.header.get("$INSUNITS", 0), 4),
+            Check("DXF re-read without audit errors (errors)", not auditor.has_errors, len(auditor.errors), 0),
+            Check("DXF entities LINE/LWPOLYLINE/TEXT on known layers with their layer's colour (others)",
+                  not bad_entities, len(bad_entities), 0)]
+
+
+def _outline_checks(msp, shapes, outlines):
+    """Outlines closed, on CUT, simple, one per piece, with the pattern's areas."""
+    polys = list(msp.query("LWPOLYLINE"))
     open_ = sum(1 for e in polys if not e.closed or e.dxf.layer != "CUT")
-    shapes = [shapely.Polygon(np.asarray(e.get_points("xy"))) for e in polys]
     invalid = sum(1 for s in shapes if not s.is_valid or s.is_empty)
     area_err = np.inf
     if len(shapes) == len(outlines):
         got = sorted(s.area for s in shapes)
         want = sorted(o.area for o in outlines)
         area_err = max(abs(g - w) / w for g, w in zip(got, want)) if want else 0.0
-    checks.append(Check("DXF outlines closed, simple, one per piece (bad outlines)",
-                        open_ == 0 and invalid == 0 and len(shapes) == len(outlines),
-                        open_ + invalid + abs(len(shapes) - len(outlines)), 0))
-    checks.append(Check("DXF outline areas equal the pattern's (max relative error)", area_err <= 1e-9,
-                        area_err, 1e-9))
-    # creases
-    lines = [e for e in msp.query("LINE")]
-    seg = np.array([[(e.dxf.start.x, e.dxf.start.y), (e.dxf.end.x, e.dxf.end.y)] for e in lines]).reshape(-1, 2, 2)
-    seg_layer = np.array([e.dxf.layer for e in lines])
-    checks.append(_crease_check(seg, seg_layer, creases, layers, lengths, options, atol))
-    # nothing drawn twice: creases and outline edges pairwise share no length
-    edges = [seg] + [np.stack([c[:-1], c[1:]], axis=1) for c in (np.asarray(s.exterior.coords) for s in shapes)]
-    allseg = np.concatenate(edges)
-    dup = _overlapping_pairs(allseg, atol)
-    checks.append(Check("DXF segments drawn once (overlapping pairs)", dup == 0, dup, 0))
-    # creases inside the outlines, everything on the sheet
-    union = shapely.union_all(shapes).buffer(atol) if shapes else shapely.Polygon()
-    outside = int(np.sum(~shapely.covered_by(shapely.linestrings(seg), union))) if len(seg) else 0
-    checks.append(Check("DXF creases inside their outline (outside)", outside == 0, outside, 0))
+    return [Check("DXF outlines closed, simple, one per piece (bad outlines)",
+                  open_ == 0 and invalid == 0 and len(shapes) == len(outlines),
+                  open_ + invalid + abs(len(shapes) - len(outlines)), 0),
+            Check("DXF outline areas equal the pattern's (max relative error)", area_err <= tol.DXF_AREA_RTOL,
+                  area_err, tol.DXF_AREA_RTOL)]
+
+
+def _overhang(points, sheet_mm):
+    """How far (mm) the furthest point of ``points`` (P, 2) lies outside the sheet ``[0, W] x [0, H]``."""
+    if len(points) == 0:
+        return 0.0
     W, H = sheet_mm
-    pts = np.concatenate([allseg.reshape(-1, 2)] + [np.zeros((0, 2))])
-    off = float(max(0.0, -pts.min(), (pts[:, 0] - W).max(), (pts[:, 1] - H).max())) if len(pts) else 0.0
-    checks.append(Check("DXF geometry on the sheet (max overhang, mm)", off <= atol, off, atol))
-    return checks
+    return float(max(0.0, -points.min(), (points[:, 0] - W).max(), (points[:, 1] - H).max()))
 
 
 def _crease_check(seg, seg_layer, creases, layers, lengths, options, atol):

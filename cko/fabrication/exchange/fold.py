@@ -13,15 +13,17 @@ run counter-clockwise in the crease pattern.  Custom keys are namespaced
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 
 from ... import tolerances as tol
-from ...design.checks import Check
+from ...check import Check
 from ...files import atomic_path
 from ...design.mesh import EDGE_KINDS, LazyGeometry
+from .formats import Written
 
-__all__ = ["fold_document", "fold_isometry", "write_fold", "SHEET_GAP_MM"]
+__all__ = ["fold_document", "fold_isometry", "write", "write_fold", "SHEET_GAP_MM"]
 
 #: Gap between sheets laid side by side in the crease-pattern frame (mm).
 SHEET_GAP_MM = 20.0
@@ -37,6 +39,8 @@ def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
         The design the pattern was laid out from (for the 3D frame).
     states : int or str
         State of the folded-form frame (default deployed).
+    title : str
+        ``file_title``.
     geometry : LazyGeometry or None
         Shared 3D geometry of ``t`` (its vertices of ``states`` are the only
         3D quantity used); default a private one.  The crease
@@ -49,57 +53,66 @@ def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
     """
     from ... import __version__
 
-    W, _ = pattern.sheet_mm
     geometry = LazyGeometry(t) if geometry is None else geometry
-    V3 = geometry.vertices(states).reshape(-1, 3) * pattern.scale_mm
-    coords2, coords3, edges, assign, fold, kind, faces, piece_of_face, vid = [], [], [], [], [], [], [], [], []
-    base = 0
-    for k, p in enumerate(pattern.pieces):
-        offset = np.array([p.sheet * (W + SHEET_GAP_MM), 0.0])
-        coords2.append(p.vertices + offset)
-        coords3.append(V3[p.vertex_id])
-        vid.append(p.vertex_id)
-        edges.append(p.edges + base)
-        assign.append(p.assignment)
-        fold.append(np.where(p.boundary, 0.0, p.fold_angle))
-        kind.append([EDGE_KINDS[c] for c in p.kind])
-        faces.append(p.faces + base)
-        piece_of_face += [k] * len(p.faces)
-        base += len(p.vertices)
-    edges_vertices = np.concatenate(edges).tolist()
-    faces_vertices = np.concatenate(faces).tolist()
-    topo = {"edges_vertices": edges_vertices, "faces_vertices": faces_vertices}
-    cp = {
+    arrays = _pieces_arrays(pattern, geometry.vertices(states).reshape(-1, 3) * pattern.scale_mm)
+    topo = {"edges_vertices": arrays["edges"], "faces_vertices": arrays["faces"]}
+    creases = {"edges_assignment": arrays["assignment"], "edges_foldAngle": arrays["fold_angle"]}
+    attributes = ["manifold", "orientable", "convexFaces", "noCuts", "noJoins"]
+    folded = {
+        "frame_title": "folded form (deployed)" if states in (1, "deployed") else "folded form",
+        "frame_classes": ["foldedForm"],
+        "frame_attributes": ["3D"] + attributes,
+        "frame_unit": "mm",
+        "frame_parent": 0,
+        "frame_inherit": False,
+        "vertices_coords": arrays["coords3"],
+        **topo,
+        **creases,
+    }
+    return {
         "file_spec": 1.2,
         "file_creator": f"cko {__version__}",
         "file_title": title,
         "file_classes": ["singleModel"],
         "frame_title": "crease pattern",
         "frame_classes": ["creasePattern"],
-        "frame_attributes": ["2D", "manifold", "orientable", "convexFaces", "noCuts", "noJoins"],
+        "frame_attributes": ["2D"] + attributes,
         "frame_unit": "mm",
-        "vertices_coords": np.concatenate(coords2).tolist(),
+        "vertices_coords": arrays["coords2"],
         **topo,
-        "edges_assignment": np.concatenate(assign).tolist(),
-        "edges_foldAngle": np.concatenate(fold).tolist(),
-        "edges_cko:kind": sum(kind, []),
-        "vertices_cko:tessellationVertex": np.concatenate(vid).tolist(),
-        "faces_cko:piece": piece_of_face,
+        **creases,
+        "edges_cko:kind": arrays["kind"],
+        "vertices_cko:tessellationVertex": arrays["vertex_id"],
+        "faces_cko:piece": arrays["piece_of_face"],
         "cko:pieces": [p.name for p in pattern.pieces],
-        "file_frames": [{
-            "frame_title": "folded form (deployed)" if states in (1, "deployed") else "folded form",
-            "frame_classes": ["foldedForm"],
-            "frame_attributes": ["3D", "manifold", "orientable", "convexFaces", "noCuts", "noJoins"],
-            "frame_unit": "mm",
-            "frame_parent": 0,
-            "frame_inherit": False,
-            "vertices_coords": np.concatenate(coords3).tolist(),
-            **topo,
-            "edges_assignment": np.concatenate(assign).tolist(),
-            "edges_foldAngle": np.concatenate(fold).tolist(),
-        }],
+        "file_frames": [folded],
     }
-    return cp
+
+
+def _pieces_arrays(pattern, V3):
+    """The pieces of ``pattern`` numbered one after the other, as JSON-ready lists.
+
+    ``coords2`` side by side sheet after sheet (mm), ``coords3`` the 3D
+    vertices ``V3`` (mm) of each piece's tessellation vertices, ``edges`` and
+    ``faces`` renumbered, ``assignment``, ``fold_angle`` (0 on the boundary),
+    ``kind``, ``vertex_id``, ``piece_of_face``.
+    """
+    W, _ = pattern.sheet_mm
+    parts = {k: [] for k in ("coords2", "coords3", "edges", "assignment", "fold_angle", "faces", "vertex_id")}
+    kind, piece_of_face, base = [], [], 0
+    for k, p in enumerate(pattern.pieces):
+        parts["coords2"].append(p.vertices + np.array([p.sheet * (W + SHEET_GAP_MM), 0.0]))
+        parts["coords3"].append(V3[p.vertex_id])
+        parts["vertex_id"].append(p.vertex_id)
+        parts["edges"].append(p.edges + base)
+        parts["assignment"].append(p.assignment)
+        parts["fold_angle"].append(np.where(p.boundary, 0.0, p.fold_angle))
+        parts["faces"].append(p.faces + base)
+        kind += [EDGE_KINDS[c] for c in p.kind]
+        piece_of_face += [k] * len(p.faces)
+        base += len(p.vertices)
+    out = {k: np.concatenate(v).tolist() for k, v in parts.items()}
+    return {**out, "kind": kind, "piece_of_face": piece_of_face}
 
 
 def fold_isometry(doc):
@@ -124,11 +137,28 @@ def fold_isometry(doc):
 
 
 def write_fold(doc, path):
-    """Write a FOLD object as JSON (atomically), re-read it and check its isometry.
+    """Write a FOLD object as JSON (atomically), re-read it and check its isometry (:func:`fold_isometry`).
 
     Returns
     -------
-    Check
+    Written
+        ``paths`` ``[path]``, ``checks`` the isometry check (passed).
+
+    Raises
+    ------
+    VerificationError
+        The re-read file's two frames differ in an edge length (nothing is left under ``path``).
+
+    Examples
+    --------
+    >>> import os, tempfile, cko
+    >>> t = cko.solve({"name": "one", "kind": "energy", "n": 8,
+    ...                "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}).tessellation
+    >>> doc = fold_document(cko.crease_pattern(t, scale_mm=40.0), t)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     w = write_fold(doc, os.path.join(d, "pattern.fold"))
+    >>> w.checks[0].passed, w.checks[0].value < 1e-9
+    (True, True)
     """
     from ...errors import VerificationError
 
@@ -139,4 +169,18 @@ def write_fold(doc, path):
             check = fold_isometry(json.load(f))
         if not check.passed:
             raise VerificationError(f"{path}: {check.name}: {check.value:g} > {check.tolerance:g}")
-    return check
+    return Written([os.fspath(path)], [check])
+
+
+def write(job, directory):
+    """The FOLD format's writer (:mod:`~cko.fabrication.exchange.formats`): ``pattern.fold``.
+
+    The crease pattern and the folded form of ``job.states``, titled with the design's name.
+
+    Returns
+    -------
+    Written
+    """
+    doc = fold_document(job.pattern, job.tessellation, states=job.states, title=f"cko {job.name}",
+                        geometry=job.geometry)
+    return write_fold(doc, os.path.join(directory, "pattern.fold"))

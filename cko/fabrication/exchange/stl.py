@@ -1,4 +1,10 @@
-"""Writing a solid to files: binary STL and 3MF in mm, each re-read and verified before it appears."""
+"""The solid's files: binary STL and 3MF in mm, each re-read and verified before it appears.
+
+:func:`write` is the format's writer (:mod:`~cko.fabrication.exchange.formats`):
+it builds the job's solid (:func:`cko.fabrication.solid.make_solid`, itself
+verified) from the facet mesh of the job's state and writes it with
+:func:`write_solid`.
+"""
 
 from __future__ import annotations
 
@@ -10,8 +16,16 @@ import trimesh
 
 from ... import tolerances as tol
 from ...errors import FabricationError, VerificationError
+from ...check import Check
 from ...files import atomic_path
 from ..solid.options import Solid
+from .formats import Written
+
+__all__ = ["write", "write_solid", "can_write_3mf", "PRINTABLE_BAR_RADIUS_MM"]
+
+#: Bars thinner than this radius (mm) are noted as hard to print: 0.8 mm
+#: diameter is about two extrusion widths of a 0.4 mm FDM nozzle.
+PRINTABLE_BAR_RADIUS_MM = 0.4
 
 
 def can_write_3mf():
@@ -19,7 +33,28 @@ def can_write_3mf():
     return find_spec("lxml") is not None and find_spec("networkx") is not None
 
 
-def write_solid(solid: Solid, directory, *, stem="model") -> list:
+def write(job, directory):
+    """The solid format's writer: ``model.stl`` (and ``model.3mf``) of ``job``'s solid, verified.
+
+    Returns
+    -------
+    Written
+        The files, the solid's checks and the files' checks; a note when the
+        truss's bars are thinner than :data:`PRINTABLE_BAR_RADIUS_MM`.
+    """
+    from ..solid import make_solid
+
+    solid = make_solid(job.geometry.facet_mesh(job.states), scale_mm=job.scale_mm, options=job.solid_options)
+    notes = []
+    if job.solid_mode == "truss" and solid.options.bar_radius_mm < PRINTABLE_BAR_RADIUS_MM:
+        notes.append(f"truss bars of radius {solid.options.bar_radius_mm:.3g} mm (limited by the design's "
+                     f"clearances at {job.scale_mm:g} mm per unit) are thinner than {PRINTABLE_BAR_RADIUS_MM:g} mm, "
+                     "which most printers need: use a larger scale")
+    files = write_solid(solid, directory)
+    return Written(files.paths, list(solid.checks) + files.checks, notes)
+
+
+def write_solid(solid: Solid, directory, *, stem="model"):
     """Write the solid as binary STL (mm) and, when :func:`can_write_3mf`, 3MF; verify each file.
 
     The files hold the solid's surface with its vertices rounded to float32
@@ -43,8 +78,21 @@ def write_solid(solid: Solid, directory, *, stem="model") -> list:
 
     Returns
     -------
-    list of str
-        The paths written: ``stem.stl`` (and ``stem.3mf``).
+    Written
+        ``paths`` ``stem.stl`` (and ``stem.3mf``), ``checks`` each file's
+        verification (all passed).
+
+    Examples
+    --------
+    >>> import os, tempfile, cko
+    >>> from cko.design.mesh import facet_mesh
+    >>> t = cko.solve({"name": "one", "kind": "energy", "n": 8,
+    ...                "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}).tessellation
+    >>> solid = cko.make_solid(facet_mesh(t), scale_mm=40.0, options=cko.SolidOptions(mode="shell"))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     w = write_solid(solid, d)
+    >>> [os.path.basename(p) for p in w.paths], [c.passed for c in w.checks]
+    (['model.stl', 'model.3mf'], [True, True, True, True, True, True])
 
     Raises
     ------
@@ -62,10 +110,10 @@ def write_solid(solid: Solid, directory, *, stem="model") -> list:
     if not mesh.is_volume:
         raise VerificationError("the solid's surface rounded to float32 for the file is not a closed volume "
                                 "(parts closer than the rounding touch)")
-    paths = [_write_verified(mesh, solid.mesh.bounds, directory, stem, "stl")]
-    if can_write_3mf():
-        paths.append(_write_verified(mesh, solid.mesh.bounds, directory, stem, "3mf"))
-    return paths
+    out = Written([], [])
+    for kind in ("stl", "3mf") if can_write_3mf() else ("stl",):
+        out = out + _write_verified(mesh, solid.mesh.bounds, directory, stem, kind)
+    return out
 
 
 def _float32_mesh(mesh):
@@ -83,27 +131,33 @@ def _write_verified(mesh, bounds, directory, stem, kind):
     with atomic_path(final) as tmp:
         with open(tmp, "wb") as f:
             f.write(data)
-        _verify_file(tmp, kind, len(mesh.faces), bounds)
-    return final
+        checks = _verify_file(tmp, kind, len(mesh.faces), bounds)
+    return Written([final], checks)
 
 
 def _verify_file(path, kind, triangles, bounds):
+    """Re-read a written STL/3MF: the triangles written, a closed volume, the solid's bounding box.
+
+    Returns the three checks (passed); raises VerificationError naming every failed one.
+    """
     back = trimesh.load_mesh(path, file_type=kind, process=False)
     if isinstance(back, trimesh.Scene):
         back = back.to_geometry() if hasattr(back, "to_geometry") else back.dump(concatenate=True)
     # merge exactly equal corners only: a tolerance could fuse distinct vertices
     verts, inverse = np.unique(np.asarray(back.vertices), axis=0, return_inverse=True)
     back = trimesh.Trimesh(verts, inverse.reshape(-1)[np.asarray(back.faces)], process=False)
-    problems = []
-    if len(back.faces) != triangles:
-        problems.append(f"{len(back.faces)} triangles instead of {triangles}")
-    if not back.is_volume:
-        problems.append("not a closed volume")
     # float32 rounds each coordinate to within |x| 2^-24
-    atol = float(np.max(np.abs(bounds))) * 2.0 ** -23 + tol.SOLID_BBOX_ATOL_MM
+    atol = float(np.max(np.abs(bounds))) * 2.0 ** -23 + tol.SOLID_FILE_BBOX_ATOL_MM
     dev = float(np.max(np.abs(back.bounds - bounds)))
-    if dev > atol:
-        problems.append(f"bounding box off by {dev:.3g} mm (tolerance {atol:.3g})")
-    if problems:
+    name = f"{kind.upper()} re-read"
+    checks = [Check(f"{name}: triangles written (missing or extra)", len(back.faces) == triangles,
+                    abs(len(back.faces) - triangles), 0),
+              Check(f"{name}: a closed volume (open)", back.is_volume, 0 if back.is_volume else 1, 0),
+              Check(f"{name}: bounding box of the solid (max deviation, mm)", dev <= atol, dev, atol)]
+    problems = {0: f"{len(back.faces)} triangles instead of {triangles}", 1: "not a closed volume",
+                2: f"bounding box off by {dev:.3g} mm (tolerance {atol:.3g})"}
+    bad = [problems[i] for i, c in enumerate(checks) if not c.passed]
+    if bad:
         raise VerificationError(f"re-read {kind.upper()} file {os.path.basename(path)!r} failed verification: "
-                                + ", ".join(problems))
+                                + ", ".join(bad))
+    return checks

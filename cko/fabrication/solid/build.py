@@ -19,7 +19,7 @@ import numpy as np
 import trimesh
 
 from ... import tolerances as tol
-from ..crease_pattern import MAX_LENGTH_MM
+from ...inputs import MAX_LENGTH_MM
 from ...errors import FabricationError, VerificationError
 from ...design.mesh import FacetMesh
 from .facets import _corner_cuts, _end_slab, _facets, _vertex_joint_points
@@ -392,7 +392,7 @@ def _check_hinged_thickness(fc, V, mesh, scale_mm, opt):
     if fits(hi):
         lo = hi
     else:
-        while hi - lo > 1e-5 * hi:                    # the advice is printed to 4 digits, rounded down
+        while hi - lo > tol.THICKNESS_ADVICE_RTOL * hi:    # the advice is printed to 4 digits, rounded down
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if fits(mid) else (lo, mid)
     best = _round(lo, math.floor) if lo > 0 else 0.0
@@ -407,7 +407,8 @@ def _round(x, direction, digits=4):
     """``x > 0`` to ``digits`` significant digits, rounded down (``math.floor``) or up (``math.ceil``) and a
     little further, so that the printed number is on the safe side of ``x``."""
     q = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
-    return direction(x * (1 - 1e-9 if direction is math.floor else 1 + 1e-9) / q) * q
+    nudge = tol.ADVICE_ROUNDING_RTOL
+    return direction(x * (1 - nudge if direction is math.floor else 1 + nudge) / q) * q
 
 
 def _volume_lower_bound(plan, parts):
@@ -554,7 +555,7 @@ def _hint(mode, failed):
 
 
 def solid_checks(solid: Solid, mesh: FacetMesh, scale_mm=None) -> list:
-    """Verification of a solid against its facet mesh, as named :class:`~cko.design.checks.Check` results.
+    """Verification of a solid against its facet mesh, as named :class:`~cko.check.Check` results.
 
     Parameters
     ----------

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...tolerances import END_SLAB_RTOL, FACET_DEGENERATE_RTOL, JOINT_NORMALS_RTOL, SEGMENT_PARALLEL_RTOL
 from ...errors import FabricationError, VerificationError
 
 
@@ -67,6 +68,17 @@ class _Facets:
 
 
 def _facets(mesh, scale_mm):
+    """The :class:`_Facets` of a facet mesh, scaled by ``scale_mm``; :class:`FabricationError` if malformed."""
+    V, F, E, fold = _mesh_arrays(mesh)
+    P = V[F] * scale_mm
+    normal, area2, length, altitude, inward, inradius = _facet_frames(P)
+    partner_face, partner_edge, he_edge = _edge_partners(F, E, fold, len(V))
+    return _Facets(P, normal, area2 / 2, length, altitude, inward, partner_face, partner_edge,
+                   he_edge.reshape(-1, 3), inradius)
+
+
+def _mesh_arrays(mesh):
+    """``V (V, 3), F (F, 3), E (E, 2), fold (E,)`` of the mesh, their shapes and indices checked."""
     V = np.asarray(mesh.vertices, float)
     F = np.asarray(mesh.faces)
     E = np.asarray(mesh.edges)
@@ -80,12 +92,17 @@ def _facets(mesh, scale_mm):
     if E.ndim != 2 or E.shape[1] != 2 or fold.shape != (len(E),):
         raise FabricationError(f"facet mesh edges must be (E, 2) with one fold angle each, got {E.shape} "
                                f"and {fold.shape}")
-    P = V[F] * scale_mm
+    return V, F, E, fold
+
+
+def _facet_frames(P):
+    """Unit normals, twice the areas, edge lengths, altitudes, inward edge normals and inradii of the
+    triangles ``P (F, 3, 3)`` (edge ``i``: from corner ``i + 1`` to ``i + 2``); refuses a degenerate one."""
     cross = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
     edges_vec = np.stack([P[:, (i + 2) % 3] - P[:, (i + 1) % 3] for i in range(3)], axis=1)   # edge i: v(i+1) -> v(i+2)
     length = np.linalg.norm(edges_vec, axis=2)
-    degenerate = area2 <= 1e-12 * np.max(length, axis=1) ** 2
+    degenerate = area2 <= FACET_DEGENERATE_RTOL * np.max(length, axis=1) ** 2
     if np.any(degenerate):
         f = int(np.argmax(degenerate))
         raise FabricationError(f"facet {f} of the mesh is degenerate (area {area2[f] / 2:.3g} mm^2)")
@@ -93,9 +110,12 @@ def _facets(mesh, scale_mm):
     inward = np.cross(normal[:, None, :], edges_vec) / length[..., None]
     altitude = area2[:, None] / length
     inradius = area2 / np.sum(length, axis=1)
+    return normal, area2, length, altitude, inward, inradius
 
-    # half-edges -> mesh edges -> the face across
-    nv = len(V)
+
+def _edge_partners(F, E, fold, nv):
+    """Half-edges -> mesh edges -> the face across: ``partner_face, partner_edge (F, 3)`` (-1 on the boundary)
+    and the mesh edge of every half-edge ``(3 F,)``; refuses an edge list that does not match the faces."""
     a = np.stack([F[:, (i + 1) % 3] for i in range(3)], axis=1).ravel()
     b = np.stack([F[:, (i + 2) % 3] for i in range(3)], axis=1).ravel()
     he_key = np.minimum(a, b).astype(np.int64) * nv + np.maximum(a, b)
@@ -123,8 +143,7 @@ def _facets(mesh, scale_mm):
     partner[h1], partner[h2] = h2, h1
     partner_face = np.where(partner >= 0, partner // 3, -1).reshape(-1, 3)
     partner_edge = np.where(partner >= 0, partner % 3, -1).reshape(-1, 3)
-    return _Facets(P, normal, area2 / 2, length, altitude, inward, partner_face, partner_edge,
-                   he_edge.reshape(-1, 3), inradius)
+    return partner_face, partner_edge, he_edge
 
 
 def _design_bbox(mesh, scale_mm):
@@ -150,7 +169,7 @@ def _vertex_joint_points(V, F, normal, half):
     sets = []
     for v in np.flatnonzero(count >= 3):
         n = normal[faces[start[v]:start[v] + count[v]]]
-        if np.linalg.svd(n, compute_uv=False)[-1] > 1e-6:
+        if np.linalg.svd(n, compute_uv=False)[-1] > JOINT_NORMALS_RTOL:
             sets.append(np.concatenate([V[v] + half * n, V[v] - half * n]))
     return sets
 
@@ -163,7 +182,7 @@ def _end_slab(mesh, scale_mm):
     if len(boundary) == 0:
         return None
     z0, z1 = float(V[:, 2].min()), float(V[:, 2].max())
-    eps = 1e-9 * max(float(np.ptp(V, axis=0).max()), 1e-300)
+    eps = END_SLAB_RTOL * max(float(np.ptp(V, axis=0).max()), 1e-300)
     zb = V[boundary, 2]
     if np.all((np.abs(zb - z0) <= eps) | (np.abs(zb - z1) <= eps)) and z1 - z0 > eps:
         return z0, z1
@@ -208,7 +227,7 @@ def _skin_edge_crossings(X, F, tol):
                     a, b, e = (np.einsum("ix,ix->i", u, w) for u, w in ((Da, Da), (Da, Db), (Db, Db)))
                     ca, cb = np.einsum("ix,ix->i", Da, r), np.einsum("ix,ix->i", Db, r)
                     den = a * e - b * b
-                    ok = den > 1e-12 * a * e                            # not parallel
+                    ok = den > SEGMENT_PARALLEL_RTOL * a * e                # not parallel
                     den = np.where(ok, den, 1.0)
                     ta, tb = (b * cb - ca * e) / den, (a * cb - b * ca) / den
                     La, Lb = np.sqrt(a), np.sqrt(e)
@@ -325,8 +344,6 @@ def _corner_cuts(bottom, top, F, first, half, groups, slab, tol):
     dict of int to (n, 3) array
         Prism index to the corner points of the prism with its corners cut.
     """
-    from .volume import _hulls_of
-
     X = np.stack([bottom[first:first + len(F)], top[first:first + len(F)]])
     lips, d, L, p = _skin_edge_crossings(X, F, tol)
     if slab is not None:
@@ -341,32 +358,48 @@ def _corner_cuts(bottom, top, F, first, half, groups, slab, tol):
     cuts = {}                                      # facet -> {(skin, corner): (3,) lengths to cut back}
     points = {}                                    # facet -> corner points of its cut prism
     for _ in range(8):
-        cover = np.full(len(p), -np.inf)
-        for gi, (i, j, dep) in enumerate(uncut):
-            keep = ~np.isin(j - first, list(points)) if gi == 0 else slice(None)   # cut prisms: their hulls
-            np.maximum.at(cover, i[keep], dep[keep])
-        if points:
-            order = sorted(points)
-            hulls = _hulls_of([points[f] for f in order])
-            i, _, dep = _depths(p, hulls)
-            np.maximum.at(cover, i, dep)
-        todo = cover <= tol
-        if points:
-            slot = np.full(len(F), -1)
-            slot[order] = np.arange(len(order))
-            for side in (0, 1):                    # cut away from one of its prisms
-                k = slot[lips[:, side, 0]]
-                has = np.flatnonzero(todo & (k >= 0))
-                todo[has[_depth_in(hulls, k[has], p[has]) < -tol]] = False
+        todo = _uncovered_crossings(p, lips, uncut, points, first, len(F), tol)
         if not np.any(todo):
             return {first + f: pts for f, pts in points.items()}
-        for c in np.flatnonzero(todo):
-            for side in np.flatnonzero(which[c]):
-                f, k, j, s = (int(v) for v in lips[c, side])
-                past = min(_CUT_PAST * half * 2.0 ** passes[c], 0.5 * (L[c, side] - d[c, side]))
-                lam = cuts.setdefault(f, {}).setdefault((s, k), np.zeros(3))
-                lam[j] = max(lam[j], d[c, side] + past)
+        _deepen_cuts(cuts, todo, which, lips, d, L, half, passes)
         passes[todo] += 1
         points = {f: _cut_prism_points(X, f, fcuts, half) for f, fcuts in cuts.items()}
     raise VerificationError(f"{int(np.sum(todo))} crossings of the facet prisms' skin edges on the surface could "
                             "not be cut away")
+
+
+def _uncovered_crossings(p, lips, uncut, points, first, nf, tol_mm):
+    """Which crossings ``p (C, 3)`` are still on the surface: no part covers them deeper than ``tol_mm`` (the
+    uncut parts' depths ``uncut``, the cut facet prisms ``points`` by their hulls), and neither cut prism has
+    cut them away (deeper than ``tol_mm`` outside it)."""
+    from .volume import _hulls_of
+
+    cover = np.full(len(p), -np.inf)
+    for gi, (i, j, dep) in enumerate(uncut):
+        keep = ~np.isin(j - first, list(points)) if gi == 0 else slice(None)   # cut prisms: their hulls
+        np.maximum.at(cover, i[keep], dep[keep])
+    if points:
+        order = sorted(points)
+        hulls = _hulls_of([points[f] for f in order])
+        i, _, dep = _depths(p, hulls)
+        np.maximum.at(cover, i, dep)
+    todo = cover <= tol_mm
+    if points:
+        slot = np.full(nf, -1)
+        slot[order] = np.arange(len(order))
+        for side in (0, 1):                    # cut away from one of its prisms
+            k = slot[lips[:, side, 0]]
+            has = np.flatnonzero(todo & (k >= 0))
+            todo[has[_depth_in(hulls, k[has], p[has]) < -tol_mm]] = False
+    return todo
+
+
+def _deepen_cuts(cuts, todo, which, lips, d, L, half, passes):
+    """Cut the crossings ``todo`` away from their prisms ``which`` (in place in ``cuts``): back along the
+    crossing edge to ``d + min(_CUT_PAST half 2**passes, (L - d) / 2)`` past the corner."""
+    for c in np.flatnonzero(todo):
+        for side in np.flatnonzero(which[c]):
+            f, k, j, s = (int(v) for v in lips[c, side])
+            past = min(_CUT_PAST * half * 2.0 ** passes[c], 0.5 * (L[c, side] - d[c, side]))
+            lam = cuts.setdefault(f, {}).setdefault((s, k), np.zeros(3))
+            lam[j] = max(lam[j], d[c, side] + past)

@@ -8,9 +8,8 @@ from numbers import Integral
 import manifold3d as m3
 import trimesh
 
-from ..crease_pattern import positive_number
 from ...errors import FabricationError
-from ...inputs import shorten
+from ...inputs import positive_number, shorten
 
 #: Solid models, see :mod:`cko.fabrication.solid`.
 SOLID_MODES = ("shell", "hinged", "truss")
@@ -89,7 +88,7 @@ class SolidOptions:
         Circular segments of cylinders and spheres (manifold3d rounds a
         sphere's up to a multiple of 4); 3 to :data:`MAX_SEGMENTS`.
 
-    Every length is checked by :func:`cko.fabrication.crease_pattern.positive_number`
+    Every length is checked by :func:`cko.inputs.positive_number`
     (a number of mm, not a bool or string, from :data:`MIN_PRINTABLE_MM` to
     100 m).
 
@@ -150,7 +149,7 @@ class Solid:
     expected_genus : int
         ``1 - (V - E + F)`` of the facet mesh for shell and hinged (1 for a
         tube), ``E - V + 1`` for the truss.
-    checks : list of cko.design.checks.Check
+    checks : list of cko.check.Check
         :func:`solid_checks`, all passed.
     seconds : float
         Wall time of :func:`make_solid`.

@@ -15,6 +15,7 @@ import manifold3d as m3
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ... import tolerances as tol
 from ...errors import FabricationError
 from .manifolds import _ok, _sphere, _union
 from .options import DEFAULT_BAR_RADIUS_MM, TRUSS_CLEARANCE_FRACTION
@@ -31,7 +32,7 @@ def _segment_distance(p0, p1, q0, q1):
     b = np.einsum("ij,ij->i", d1, d2)
     den = a * e - b * b
     a_s, e_s = np.where(a > 0, a, 1.0), np.where(e > 0, e, 1.0)
-    ok = den > 1e-12 * a * e
+    ok = den > tol.SEGMENT_PARALLEL_RTOL * a * e
     s = np.where(ok, np.clip((b * f - c * e) / np.where(ok, den, 1.0), 0, 1), 0.0)
     t = (b * s + f) / e_s
     s = np.where(t < 0, np.clip(-c / a_s, 0, 1), np.where(t > 1, np.clip((b - c) / a_s, 0, 1), s))
@@ -92,7 +93,7 @@ def _truss_radii(fc, V, E, opt):
     hole = f"{phi:g} x the smallest facet inradius {r_in:.3g} mm (triangle holes stay open)"
 
     def refuse(name, value, limit, why):
-        if value > limit * (1 + 1e-9):             # a default at its limit passes despite rounding
+        if value > limit * (1 + tol.TRUSS_LIMIT_RTOL):     # a default at its limit passes despite rounding
             default = " (the default, 1.5 x bar_radius_mm)" if name == "joint_radius_mm" \
                 and opt.joint_radius_mm is None else ""
             raise FabricationError(f"solid option '{name}' = {value:.4g} mm{default} is too large for this design "

@@ -8,7 +8,7 @@ import manifold3d as m3
 import numpy as np
 
 from ... import tolerances as tol
-from ...design.checks import Check
+from ...check import Check
 from .facets import _design_bbox
 from .volume import _union_volume_quadrature
 
@@ -34,7 +34,7 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
     vol = float(man.volume())
     lo, hi = volume_lower, plan.volume_upper
     rel = max(lo - vol, vol - hi, 0.0) / hi if vol > 0 else math.inf
-    bound_tol = 1e-9                                  # double-precision volumes of exact polytopes
+    bound_tol = tol.SOLID_VOLUME_BOUND_RTOL           # double-precision volumes of exact polytopes
     checks.append(Check("volume positive and within the union bounds (relative violation)",
                         vol > 0 and rel <= bound_tol, rel, bound_tol))
     if plan.bottom is not None:

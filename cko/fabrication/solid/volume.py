@@ -97,6 +97,22 @@ def _union_volume_quadrature(groups, slab=None, samples=_VOLUME_SAMPLES, seed=0)
     base = np.cumsum([0] + [len(g.volumes) for g in groups])
     rng = np.random.default_rng(seed)
     n_i = np.maximum(8, np.round(samples * vol / total).astype(int))
+    pts, lo, hi = _sample_parts(groups, base, n_i, rng)
+    owner = np.repeat(np.arange(G), n_i)
+    pi, pj = _overlapping_boxes(lo, hi)
+    k = _containing_counts(groups, base, n_i, pts, lo, hi, pi, pj)
+    weight = 1.0 / k
+    if slab is not None:
+        weight = weight * ((pts[:, 2] >= slab[0]) & (pts[:, 2] <= slab[1]))
+    mean = np.bincount(owner, weights=weight, minlength=G) / n_i
+    estimate = float(np.sum(vol * mean))
+    se_bound = float(0.5 * np.sqrt(np.sum(vol ** 2 / n_i)))
+    return estimate, se_bound, total
+
+
+def _sample_parts(groups, base, n_i, rng):
+    """``n_i[p]`` points drawn uniformly in each part ``p`` (a tetrahedron by volume, then uniform
+    barycentric weights), concatenated part by part, and the parts' bounding boxes ``lo, hi (G, 3)``."""
     pts, lo, hi = [], [], []
     for gi, g in enumerate(groups):
         n_g = n_i[base[gi]:base[gi + 1]]
@@ -110,10 +126,12 @@ def _union_volume_quadrature(groups, slab=None, samples=_VOLUME_SAMPLES, seed=0)
         live = np.repeat(g.tet_volumes > 0, 4, axis=1)[..., None]
         lo.append(np.where(live, corners, np.inf).min(axis=1))
         hi.append(np.where(live, corners, -np.inf).max(axis=1))
-    pts, lo, hi = np.concatenate(pts), np.concatenate(lo), np.concatenate(hi)
-    owner = np.repeat(np.arange(G), n_i)
-    start = np.cumsum(n_i) - n_i
-    # candidate pairs: overlapping bounding boxes
+    return np.concatenate(pts), np.concatenate(lo), np.concatenate(hi)
+
+
+def _overlapping_boxes(lo, hi):
+    """Candidate pairs ``(i, j)``, ``i != j``, of parts whose bounding boxes overlap (both orders)."""
+    G = len(lo)
     pi, pj = [], []
     block = max(1, 4_000_000 // G)
     for s in range(0, G, block):
@@ -121,8 +139,14 @@ def _union_volume_quadrature(groups, slab=None, samples=_VOLUME_SAMPLES, seed=0)
         a += s
         pi.append(a[a != b])
         pj.append(b[a != b])
-    pi, pj = np.concatenate(pi), np.concatenate(pj)
-    k = np.ones(len(owner))
+    return np.concatenate(pi), np.concatenate(pj)
+
+
+def _containing_counts(groups, base, n_i, pts, lo, hi, pi, pj):
+    """``k(x)`` of every sample: the number of parts containing it (its own, and each part ``pj`` of a
+    candidate pair whose half-spaces all hold it), in chunks of about a million sample-part pairs."""
+    start = np.cumsum(n_i) - n_i
+    k = np.ones(len(pts))
     for gi, g in enumerate(groups):
         sel = (pj >= base[gi]) & (pj < base[gi + 1])
         qi, qj = pi[sel], pj[sel] - base[gi]
@@ -141,10 +165,4 @@ def _union_volume_quadrature(groups, slab=None, samples=_VOLUME_SAMPLES, seed=0)
             inside = np.all(np.einsum("spx,sx->sp", g.normals[part], x) <= g.offsets[part], axis=1)
             np.add.at(k, s_idx[inside], 1.0)
             p = q
-    weight = 1.0 / k
-    if slab is not None:
-        weight = weight * ((pts[:, 2] >= slab[0]) & (pts[:, 2] <= slab[1]))
-    mean = np.bincount(owner, weights=weight, minlength=G) / n_i
-    estimate = float(np.sum(vol * mean))
-    se_bound = float(0.5 * np.sqrt(np.sum(vol ** 2 / n_i)))
-    return estimate, se_bound, total
+    return k
