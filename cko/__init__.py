@@ -55,6 +55,8 @@ _LAZY = {
     "write_fold": "cko.fabrication.exchange.fold",
     "write_solid": "cko.fabrication.exchange.stl",
     "load_catalogs": "cko.pipeline.catalog",
+    "NodalModel": "cko.simulation",
+    "state_stability": "cko.simulation",
 }
 
 

@@ -161,6 +161,11 @@ TOLERANCES = {
                                       "the safe side, of the limit"),
     "TRUSS_LIMIT_RTOL": Tolerance(1e-9, RELATIVE, None, "a truss radius at its limit passes despite rounding, of "
                                   "the limit"),
+    # ---------------------------------------------------------------- the nodal model (cko.simulation)
+    "SIMULATION_EIGEN_RTOL": Tolerance(1e-8, RELATIVE, None, "an eigenvalue of the nodal Hessian is zero (a "
+                                       "first-order mechanism), of the crease stiffness 1/c_1**2"),
+    "SIMULATION_FORCE_RTOL": Tolerance(1e-8, RELATIVE, None, "a state of the nodal model is an equilibrium (its "
+                                       "largest residual force F/EA), of the crease stiffness times c_1, 1/c_1"),
     # ---------------------------------------------------------------- the range of lengths
     "LENGTH_MIN": Tolerance(1e-300, ABSOLUTE, "design length", "the shortest length of a unit or design"),
     "LENGTH_MAX": Tolerance(1e300, ABSOLUTE, "design length", "the longest length of a unit or design"),
@@ -551,3 +556,17 @@ ADVICE_ROUNDING_RTOL = TOLERANCES["ADVICE_ROUNDING_RTOL"].value
 #: A truss radius above its limit by at most this fraction passes: a default
 #: radius computed as the limit itself must not be refused for its rounding.
 TRUSS_LIMIT_RTOL = TOLERANCES["TRUSS_LIMIT_RTOL"].value
+
+#: An eigenvalue of the nodal model's Hessian (twists scaled by their ring's
+#: radius, so every eigenvalue is per length squared) within this fraction of
+#: the crease stiffness ``1 / c_1**2`` of zero is a first-order mechanism.
+#: Round-off puts the exact zeros at ~1e-13 of the largest eigenvalue (the
+#: ring edges, 1e3 times a crease by default): ~1e-10 of the crease stiffness;
+#: genuine curvatures of the paper's designs are above 1e-4 of it.
+SIMULATION_EIGEN_RTOL = TOLERANCES["SIMULATION_EIGEN_RTOL"].value
+
+#: A state of the nodal model is an equilibrium when no residual force
+#: component ``F / EA`` exceeds this fraction of ``1 / c_1`` (a crease's
+#: stiffness times its length): the designed states of cko's closed forms
+#: leave ~1e-12 of it; a state off equilibrium by more gets no stability verdict.
+SIMULATION_FORCE_RTOL = TOLERANCES["SIMULATION_FORCE_RTOL"].value

@@ -12,8 +12,11 @@ import pytest
 import cko
 
 ROOT = Path(cko.__file__).resolve().parent
-#: Stages in the order data flows; a stage may import only itself, earlier stages and the shared modules.
-STAGES = ["model", "design", "fabrication", "pipeline"]
+#: The stages and what each may import besides itself and the shared modules: data flows one way, and
+#: the simulation sits beside fabrication (after design), neither importing the other.
+ALLOWED = {"model": set(), "design": {"model"}, "simulation": {"model", "design"},
+           "fabrication": {"model", "design"}, "pipeline": {"model", "design", "simulation", "fabrication", "bench"}}
+STAGES = list(ALLOWED)
 #: Besides the stages: the benchmarks, which use every stage and which only the CLI (pipeline) runs.
 TOOLS = {"bench": "pipeline"}
 SHARED = {"errors", "tolerances", "inputs", "files", "check", "status", "__init__"}
@@ -52,7 +55,7 @@ def test_every_module_lives_in_a_stage_or_is_shared():
 
 @pytest.mark.parametrize("stage", STAGES)
 def test_imports_run_one_way(stage):
-    allowed = set(STAGES[:STAGES.index(stage) + 1]) | {tool for tool, user in TOOLS.items() if user == stage}
+    allowed = ALLOWED[stage] | {stage}
     wrong = []
     for path in sorted((ROOT / stage).rglob("*.py")):
         for target in _imports(path):
