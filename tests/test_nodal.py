@@ -222,3 +222,68 @@ def test_stiff_hinges_keep_the_deployed_state_and_move_the_folded_one(trilayer):
         assert b.lowest_eigenvalues[0] >= a.lowest_eigenvalues[0] * (1 - 1e-9)   # springs at rest only stiffen
         folded = state_stability(stiff, 2, rings=rings)
         assert folded.verdict == "not an equilibrium" and folded.stable is None and folded.force > 1e-6
+
+
+# -------------------------------------------------------------------------------- hinge stiffness sweep
+def test_folded_angles_are_followed_continuously(trilayer):
+    from cko.simulation import robustness
+
+    M = NodalModel(trilayer, hinge_stiffness=1e-3)
+    np.testing.assert_allclose(robustness.continuous_angles(M, 1), M.rest_angle, atol=1e-12)
+    coarse = robustness.continuous_angles(M, 2)
+    old = robustness.CONTINUATION_STEPS
+    try:
+        robustness.CONTINUATION_STEPS = 4 * old
+        fine = robustness.continuous_angles(M, 2)
+    finally:
+        robustness.CONTINUATION_STEPS = old
+    np.testing.assert_allclose(coarse, fine, atol=1e-12)                 # the same branch at any resolution
+    from cko.simulation.hinges import dihedral_angles
+
+    np.testing.assert_allclose(np.mod(coarse, 2 * np.pi), dihedral_angles(M.positions(2), M.hinges), atol=1e-12)
+
+
+@pytest.mark.parametrize("rings", ["rigid", "free"])
+def test_relaxation_is_an_equilibrium_and_a_local_minimum(trilayer, rings):
+    from scipy.optimize import minimize
+
+    from cko.simulation.robustness import relax
+
+    M = NodalModel(trilayer, hinge_stiffness=2e-5)
+    r = relax(M, 2, rings=rings)
+    assert r.force <= 1e-8 / trilayer.c[0] and r.displacement > 1e-4      # the springs moved the folded state
+    C = Coordinates(M, rings, height=True)
+    from cko.simulation.robustness import continuous_angles
+
+    ref = continuous_angles(M, 2)
+    q = C.from_positions(r.positions)
+    rng = np.random.default_rng(4)
+    e = C.energy(q, r.positions, hessian=False, reference=ref)[0]
+    for _ in range(20):                                                    # a minimum: every nearby point is higher
+        dq = 1e-4 * rng.normal(size=C.size)
+        assert C.energy(q + dq, r.positions, hessian=False, reference=ref)[0] >= e
+    if rings == "rigid":                                                   # a derivative-free reference solve
+        f = lambda x: C.energy(x, M.positions(2), hessian=False, reference=ref)[0]     # noqa: E731
+        ref_q = minimize(f, C.from_positions(M.positions(2)), method="Nelder-Mead",
+                         options={"xatol": 1e-10, "fatol": 1e-16, "maxiter": 20000, "maxfev": 20000}).x
+        np.testing.assert_allclose(q, ref_q, atol=1e-5)
+
+
+def test_relaxation_moves_the_state_in_proportion_to_a_small_stiffness(trilayer):
+    from cko.simulation.robustness import relax
+
+    small, ten = (relax(NodalModel(trilayer, hinge_stiffness=k), 2, rings="rigid").displacement for k in (1e-8, 1e-7))
+    assert ten / small == pytest.approx(10.0, rel=0.02)                    # linear response: K H^-1 g_hinge
+
+
+def test_hinge_robustness_brackets_the_loss_of_bistability(trilayer):
+    from cko.simulation.robustness import _settles, hinge_robustness
+
+    r = hinge_robustness(trilayer, rings="rigid", refine=2)
+    assert r.robust_up_to_k is not None and r.first_failure is not None
+    assert r.robust_up_to_k < r.first_failure <= r.robust_up_to_k * np.sqrt(10)
+    assert all(ok for k, ok in r.tested if k <= r.robust_up_to_k)
+    assert not all(ok for k, ok in r.tested if k >= r.first_failure)
+    # beyond the failure the folded state springs back to a deployed layer: bistability is lost
+    M = NodalModel(trilayer, hinge_stiffness=10 * r.first_failure)
+    assert not all(_settles(M, s, "rigid") for s in designed_states(trilayer))

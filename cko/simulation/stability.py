@@ -122,7 +122,8 @@ def _scaled_hessian(coords, q, H):
     return (Dinv @ H @ Dinv).toarray(), scale
 
 
-def state_stability(model: NodalModel, states, *, rings="free", count=6, samples=24, seed=0, positions=None):
+def state_stability(model: NodalModel, states, *, rings="free", count=6, samples=24, seed=0, positions=None,
+                    reference=None):
     """The second-order stability of one designed state of ``model``'s tessellation (load-free top ring).
 
     Parameters
@@ -138,6 +139,9 @@ def state_stability(model: NodalModel, states, *, rings="free", count=6, samples
     positions : (N, 3) array or None
         Node positions to test instead of the designed state's (``states`` then only labels the
         result; the top height reported is that of ``positions``).
+    reference : (H,) array or None
+        Hinge angles on the branch to measure the springs on (default the rest angles);
+        :func:`cko.simulation.robustness.continuous_angles` gives a folded state's.
 
     Returns
     -------
@@ -147,7 +151,7 @@ def state_stability(model: NodalModel, states, *, rings="free", count=6, samples
     coords = Coordinates(model, rings, height=True)
     base = model.positions(states) if positions is None else np.asarray(positions, float)
     q = coords.from_positions(base)
-    energy, g, H = coords.energy(q, base)
+    energy, g, H = coords.energy(q, base, reference=reference)
     A, scale = _scaled_hessian(coords, q, H)
     force = float(np.max(np.abs(g * (1.0 / scale)), initial=0.0))      # per length, twists as tangential forces
     w, V = scipy.linalg.eigh(A)
@@ -164,7 +168,8 @@ def state_stability(model: NodalModel, states, *, rings="free", count=6, samples
         verdict = "unstable"
     elif energy <= tol.ENERGY_ATOL:
         verdict = "stable (zero energy)"
-        quartic = _kernel_quartic(coords, q, base, V[:, np.abs(w) <= limit] / scale[:, None], samples, seed)
+        quartic = _kernel_quartic(coords, q, base, V[:, np.abs(w) <= limit] / scale[:, None], samples, seed,
+                                  reference)
     else:
         verdict = "undecided"
     folded = [int(i) for i in np.flatnonzero(np.broadcast_to(states, (t.m,)) == 2)]
@@ -173,11 +178,11 @@ def state_stability(model: NodalModel, states, *, rings="free", count=6, samples
                           [float(x) for x in w[:count]], kernel, wave, force, quartic)
 
 
-def _kernel_quartic(coords, q, base, K, samples, seed):
+def _kernel_quartic(coords, q, base, K, samples, seed, reference=None):
     """Smallest ``U(q + s v) / s^4`` over random unit directions ``v`` of the kernel ``K`` (and its basis)."""
     rng = np.random.default_rng(seed)
     dirs = np.concatenate([K, K @ rng.normal(size=(K.shape[1], samples))], axis=1)
     dirs /= np.linalg.norm(dirs, axis=0)
     s = 1e-3 * coords.model.c_ref
-    values = [coords.energy(q + s * v, base, hessian=False)[0] / s ** 4 for v in dirs.T]
+    values = [coords.energy(q + s * v, base, hessian=False, reference=reference)[0] / s ** 4 for v in dirs.T]
     return float(min(values))
