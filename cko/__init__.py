@@ -55,6 +55,7 @@ _LAZY = {
     "write_fold": "cko.fabrication.exchange.fold",
     "write_solid": "cko.fabrication.exchange.stl",
     "load_catalogs": "cko.pipeline.catalog",
+    "simulate": "cko.simulation.simulate",
     "NodalModel": "cko.simulation",
     "state_stability": "cko.simulation",
 }

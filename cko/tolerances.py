@@ -164,6 +164,8 @@ TOLERANCES = {
     # ---------------------------------------------------------------- the nodal model (cko.simulation)
     "SIMULATION_EIGEN_RTOL": Tolerance(1e-8, RELATIVE, None, "an eigenvalue of the nodal Hessian is zero (a "
                                        "first-order mechanism), of the crease stiffness 1/c_1**2"),
+    "SIMULATION_CONSTRAINT_RTOL": Tolerance(1e-12, RELATIVE, None, "the contact and arc-length equations of the "
+                                            "path hold, of c_1 (or of the step, when larger)"),
     "SIMULATION_FORCE_RTOL": Tolerance(1e-8, RELATIVE, None, "a state of the nodal model is an equilibrium (its "
                                        "largest residual force F/EA), of the crease stiffness times c_1, 1/c_1"),
     # ---------------------------------------------------------------- the range of lengths
@@ -570,3 +572,8 @@ SIMULATION_EIGEN_RTOL = TOLERANCES["SIMULATION_EIGEN_RTOL"].value
 #: stiffness times its length): the designed states of cko's closed forms
 #: leave ~1e-12 of it; a state off equilibrium by more gets no stability verdict.
 SIMULATION_FORCE_RTOL = TOLERANCES["SIMULATION_FORCE_RTOL"].value
+
+#: The continuation's linear equations (contacts held flat, the arc-length
+#: condition) hold to this fraction of ``c_1`` (or of the arc-length step,
+#: when larger): they are linear, so Newton meets them to round-off (~1e-15).
+SIMULATION_CONSTRAINT_RTOL = TOLERANCES["SIMULATION_CONSTRAINT_RTOL"].value

@@ -287,3 +287,73 @@ def test_hinge_robustness_brackets_the_loss_of_bistability(trilayer):
     # beyond the failure the folded state springs back to a deployed layer: bistability is lost
     M = NodalModel(trilayer, hinge_stiffness=10 * r.first_failure)
     assert not all(_settles(M, s, "rigid") for s in designed_states(trilayer))
+
+
+# -------------------------------------------------------------------------------- the compression path
+FIG12A = {"name": "fig12a", "kind": "energy", "n": 10,
+          "targets": [{"h1": 0.6, "h2": 0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0, "barrier": 5e-4}]}
+FIG12B = {"name": "fig12b", "kind": "energy", "n": 8,
+          "targets": [{"h1": 0.8, "h2": 0, "barrier": 6e-4}, {"h1": 0.6, "h2": 0, "barrier": 1e-3},
+                      {"h1": 0.4, "h2": 0, "barrier": 2e-3}]}
+
+
+@pytest.fixture(scope="module")
+def fig12_paths():
+    from cko.simulation.path import compression, zero_force_states
+
+    out = {}
+    for spec in (FIG12A, FIG12B):
+        t = cko.solve(spec).tessellation
+        M = NodalModel(t)
+        for rings in ("rigid", "free"):
+            p = compression(M, rings=rings)
+            out[spec["name"], rings] = (t, p, zero_force_states(M, p))
+    return out
+
+
+@pytest.mark.parametrize("name", ["fig12a", "fig12b"])
+def test_every_rigid_ring_path_point_is_an_equilibrium_of_the_reduced_model(fig12_paths, name):
+    """(2.7)-(2.8) layer by layer: no torque, and the same axial force in every layer not held flat."""
+    from cko.model.energy import energy_gradient
+
+    t, p, _ = fig12_paths[name, "rigid"]
+    assert p.stop == "all layers folded" and np.max(p.residual) <= 1e-8 / t.c[0]
+    F = p.force                                              # past every layer's force peak into tension and back
+    assert np.sum((F[1:] > 0) & (F[:-1] <= 0)) == t.m and np.sum((F[1:] < 0) & (F[:-1] >= 0)) >= t.m - 1
+    u = t.units
+    for k in range(1, len(p.height)):
+        h, phi = p.layer_heights[k], p.layer_twists[k]
+        gh, gphi = energy_gradient(u, np.maximum(h, 0.0), phi)
+        np.testing.assert_allclose(gphi, 0.0, atol=1e-7)
+        free = [i for i in range(t.m) if i not in p.contact[k]]
+        np.testing.assert_allclose(t.c[free] * gh[free], p.force[k], rtol=1e-6, atol=2e-8 * t.c[0])  # the residual
+        assert all(abs(h[i]) <= 1e-12 for i in p.contact[k])
+
+
+@pytest.mark.parametrize("name", ["fig12a", "fig12b"])
+def test_rigid_ring_barriers_and_states_are_the_designed_ones(fig12_paths, name):
+    from cko.simulation.path import barriers
+
+    t, p, states = fig12_paths[name, "rigid"]
+    ref = cko.compression_path(t)
+    np.testing.assert_allclose(barriers(states), t.barrier[ref.order], rtol=1e-8)
+    stable = [s.height for s in states if s.kind == "stable"]
+    np.testing.assert_allclose(stable, ref.stable_heights[1:-1], atol=1e-9 * t.c[0])
+    # collapse order: the layer that is held flat first, then the next (figure 12: ascending barrier)
+    order = []
+    for contact in p.contact:
+        order += [i for i in contact if i not in order]
+    last = [i for i in range(t.m) if i not in order]
+    assert order + last == ref.order == sorted(range(t.m), key=lambda i: t.barrier[i])
+
+
+@pytest.mark.parametrize("name", ["fig12a", "fig12b"])
+def test_free_rings_lower_the_barriers_a_little(fig12_paths, name):
+    from cko.simulation.path import barriers
+
+    t, rigid, rs = fig12_paths[name, "rigid"]
+    _, free, fs = fig12_paths[name, "free"]
+    assert free.stop == "all layers folded" and np.max(free.residual) <= 1e-8 / t.c[0]
+    b_rigid, b_free = np.array(barriers(rs)), np.array(barriers(fs))
+    assert np.all(b_free < b_rigid) and np.all(b_free > (1 - 1e-3) * b_rigid)   # the rings give way slightly
+    assert [s.kind for s in fs] == [s.kind for s in rs]

@@ -5,7 +5,7 @@ stderr; ``CKO_DEBUG=1`` adds the traceback); 2 invalid input or an impossible
 request, including an output directory that cannot be written or is busy
 (one line on stderr, no traceback); 3 a check or a file verification failed
 (``cko design``, ``cko fabricate``: nothing moved into place); 4 infeasible
-spec (``cko design``).  numpy's floating-point warnings are not printed: every
+spec (``cko design``) or no equilibrium path (``cko simulate``).  numpy's floating-point warnings are not printed: every
 result is checked, and a message is one line.
 """
 
@@ -28,6 +28,8 @@ EXIT_INVALID = 2
 EXIT_CHECK_FAILED = 3
 #: ``cko design``: no design satisfies the spec (stderr names layer and condition).
 EXIT_INFEASIBLE = 4
+#: ``cko simulate``: the compression path could not be followed (the reason on stderr).
+EXIT_NO_PATH = 4
 
 
 class _Parser(argparse.ArgumentParser):
@@ -172,6 +174,36 @@ def _cmd_fabricate(args, out):
                           f"(scale {result.options['scale_mm']:g} mm per unit)", out)
 
 
+def _cmd_simulate(args, out):
+    from ..pipeline.simulation_files import PLOT_FILE, SIMULATION_FILE, simulate_directory
+    from ..simulation.path import PathError
+
+    try:
+        sim = simulate_directory(args.dir, rings=args.rings, hinge_stiffness=args.hinge_stiffness,
+                                 ring_stiffness_ratio=args.ring_stiffness_ratio,
+                                 robustness=not args.no_robustness)
+    except PathError as exc:
+        sys.stderr.write(f"cko simulate: no equilibrium path: {_one_line(exc)}\n")
+        return EXIT_NO_PATH
+    import os
+
+    for s in sim.states:
+        print(f"state {s['layers_folded'] or 'deployed'}: height {s['height']:.6g}, full model "
+              f"{s['verdict_full']} (kernel {s['kernel']}, wavenumber {s['mode_wavenumber']}), reduced "
+              f"{s['verdict_reduced']}", file=out)
+    print("collapse order (bottom = 1): " + ", ".join(str(i + 1) for i in sim.collapse_order), file=out)
+    print("barriers full / designed: " + "; ".join(
+        f"{b if b is None else f'{b:.6g}'} / {r:.6g}" for b, r in zip(sim.barriers_full, sim.barriers_reduced)),
+        file=out)
+    if not args.no_robustness:
+        k = sim.robust_up_to_k
+        print(f"bistable up to K = {k:.3g}" if k is not None else "not bistable even at the smallest K tested",
+              file=out)
+    for name in (SIMULATION_FILE, PLOT_FILE):
+        print(os.path.join(args.dir, name), file=out)
+    return EXIT_OK
+
+
 def _cmd_bench(args, out):
     from ..bench import SUITES, run_bench
 
@@ -223,6 +255,17 @@ def build_parser():
     fb.add_argument("--tab-mm", type=_number, help="glue tab width (default 5 mm)")
     fb.add_argument("--state", choices=("deployed", "folded"), help="state of the solid and FOLD folded form")
     fb.set_defaults(run=_cmd_fabricate)
+    sm = sub.add_parser("simulate", help="nodal bar-and-hinge simulation of a design written by `cko design`: "
+                        "DIR/simulation.json + DIR/compression.png")
+    sm.add_argument("dir", help="directory holding design.json")
+    sm.add_argument("--rings", choices=("free", "rigid"), default="free",
+                    help="free: only the end rings are rigid plates (default); rigid: every ring (the reduced model)")
+    sm.add_argument("--hinge-stiffness", type=_finite_number("hinge-stiffness"), default=0.0,
+                    help="K = k / EA of every fold line (default 0, the paper's truss model)")
+    sm.add_argument("--ring-stiffness-ratio", type=_finite_number("ring-stiffness-ratio"), default=None,
+                    help="axial stiffness of a ring edge over a crease's (default 1000)")
+    sm.add_argument("--no-robustness", action="store_true", help="skip the hinge-stiffness sweep")
+    sm.set_defaults(run=_cmd_simulate)
     bn = sub.add_parser("bench", help="speed against error of every solver, unit analysis, surface fit, "
                         "fabrication and a profile: DIR/REPORT.md + DIR/bench.json")
     bn.add_argument("--out", required=True, help="output directory")

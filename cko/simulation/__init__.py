@@ -7,15 +7,21 @@ plate), every edge a bar, every fold line a rotational spring:
 * :mod:`~cko.simulation.hinges`: dihedral angles and rotational springs, closed-form derivatives;
 * :mod:`~cko.simulation.nodal`: :class:`NodalModel` (the tessellation's bars and hinges) and
   :class:`Coordinates` (the ring conditions ``"rigid"`` and ``"free"``);
-* :mod:`~cko.simulation.stability`: the second-order stability of the designed states.
+* :mod:`~cko.simulation.stability`: the second-order stability of the designed states;
+* :mod:`~cko.simulation.robustness`: relaxation under hinge springs and the largest stiffness
+  every designed state survives ("bistable up to K");
+* :mod:`~cko.simulation.path`: the compression path (pseudo-arclength continuation, contact of
+  flat layers), its load-free states and the full model's barriers;
+* :mod:`~cko.simulation.simulate`: :func:`simulate`, all of it as one record.
 
-Still to come (issue 13): the quasi-static compression path with arc-length
-continuation, the barriers of the full model, the hinge-stiffness sweep,
-``cko simulate`` and its workflow rule.
+``cko simulate DIR`` (:mod:`cko.pipeline.simulation_files`) writes the record as
+``simulation.json`` with ``compression.png``.  Still to come (issue 13):
+``compression.gif``, the workflow rule and summary columns, the bench suite.
 """
 
 from .nodal import DEFAULT_RING_STIFFNESS_RATIO, RING_MODES, Coordinates, NodalModel
 from .stability import StateStability, designed_states, state_stability
+from .simulate import Simulation, simulate
 
 __all__ = ["NodalModel", "Coordinates", "RING_MODES", "DEFAULT_RING_STIFFNESS_RATIO", "StateStability",
-           "designed_states", "state_stability"]
+           "designed_states", "state_stability", "Simulation", "simulate"]

@@ -1,0 +1,170 @@
+"""``cko.simulate``: everything the nodal model says about one design, as one record.
+
+For a tessellation: the stability of its ``m + 1`` designed states in the
+reduced model (rigid rings, no hinges) and in the chosen model (ring
+condition and hinge stiffness; with hinges the states are first relaxed to
+the equilibrium they settle into), the compression path from all deployed to
+all folded with its load-free states refined, the full model's barriers beside
+the designed ones, the energy peaks along the path, and (optionally) the
+largest hinge stiffness at which every designed state is still stable.
+Numbers are non-dimensional as everywhere: heights in design units, forces
+``F / EA``, energies ``U / (EA c_1)``, ``K = k / EA``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .nodal import DEFAULT_RING_STIFFNESS_RATIO, RING_MODES, NodalModel
+from .path import barriers, compression, zero_force_states
+from .robustness import hinge_robustness, relaxed_stability
+from .stability import designed_states, state_stability
+
+__all__ = ["Simulation", "simulate"]
+
+
+@dataclass
+class Simulation:
+    """The record of :func:`simulate` (``to_dict()`` is ``simulation.json``).
+
+    Attributes
+    ----------
+    rings : str
+    hinge_stiffness, ring_stiffness_ratio : float
+    states : list of dict
+        Per designed state (all deployed, then collapse order): ``layers_folded``, ``height``,
+        ``stable_reduced`` and ``stable_full`` (True, False or None: undecided at second order),
+        ``verdict_reduced``, ``verdict_full``, ``lowest_eigenvalue``, ``kernel``, ``mode_wavenumber``.
+    path : dict
+        ``displacement`` (from the deployed height), ``height``, ``force``, ``energy``,
+        ``layer_energy`` (per point, per layer: its creases' energy), ``layer_heights``, ``residual``,
+        ``stop``.
+    collapse_order : list of int
+        Layers (bottom = 0) in the order they snap on the path.
+    barriers_full, barriers_reduced : list of float
+        Per layer, bottom first: the full model's mountain-pass barrier on the path, the designed one.
+    path_peaks : list of float
+        The energy's local maxima along the path, in path order.
+    robust_up_to_k : float or None
+        The largest hinge stiffness at which every designed state is still stable (None: not computed
+        or not even the smallest tested).
+    seconds : float
+    """
+
+    rings: str
+    hinge_stiffness: float
+    ring_stiffness_ratio: float
+    states: list
+    path: dict
+    collapse_order: list
+    barriers_full: list
+    barriers_reduced: list
+    path_peaks: list
+    robust_up_to_k: float | None
+    seconds: float
+    robustness: dict = field(default_factory=dict)
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def _state_record(reduced, full):
+    return {"layers_folded": full.layers_folded, "height": full.height,
+            "stable_reduced": reduced.stable, "verdict_reduced": reduced.verdict,
+            "stable_full": full.stable, "verdict_full": full.verdict,
+            "lowest_eigenvalue": full.lowest_eigenvalues[0], "kernel": full.kernel,
+            "mode_wavenumber": full.mode_wavenumber}
+
+
+def _layer_energy(model, coords, path):
+    """Each point's energy of each layer's creases, ``U/(EA c_1)``."""
+    from .bars import bar_lengths
+
+    base = model.positions(1)
+    crease = model.kind > 0
+    layer = model.layer[crease]
+    out = []
+    for y in path.coordinates:
+        L, _ = bar_lengths(coords.positions(y, base), model.bars[crease])
+        L0 = model.rest_length[crease]
+        e = (L - L0) ** 2 / (2 * L0 * model.c_ref)
+        out.append(np.bincount(layer, weights=e, minlength=model.m).tolist())
+    return out
+
+
+def _collapse_order(t, states):
+    """The snapping layer of each saddle: the one furthest, relative to ``h1 - h2``, from both its states."""
+    order = []
+    for s in states:
+        if s.kind == "saddle":
+            h = s.layer_heights
+            far = np.minimum(np.abs(h - t.h1), np.abs(h - t.h2)) / (t.h1 - t.h2)
+            far[order] = -1.0
+            order.append(int(np.argmax(far)))
+    return order
+
+
+def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAULT_RING_STIFFNESS_RATIO,
+             robustness=True):
+    """Simulate tessellation ``t`` in the nodal bar-and-hinge model.
+
+    Parameters
+    ----------
+    t : Tessellation
+    rings : {"free", "rigid"}
+    hinge_stiffness : float
+        ``K = k / EA`` of every fold line (0: the paper's truss model).
+    ring_stiffness_ratio : float
+    robustness : bool
+        Also sweep the hinge stiffness (:func:`~cko.simulation.robustness.hinge_robustness`).
+
+    Returns
+    -------
+    Simulation
+
+    Examples
+    --------
+    >>> import cko
+    >>> t = cko.solve({"name": "fig12a", "kind": "energy", "n": 6, "targets": [
+    ...     {"h1": 0.6, "h2": 0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0, "barrier": 5e-4}]}).tessellation
+    >>> s = simulate(t, rings="rigid", robustness=False)
+    >>> s.collapse_order, [round(b, 12) for b in s.barriers_full], [x["stable_full"] for x in s.states]
+    ([0, 1], [0.0001, 0.0005], [True, True, True])
+    """
+    from ..errors import InvalidParameterError
+
+    if rings not in RING_MODES:
+        raise InvalidParameterError(f"simulation option 'rings' must be one of {', '.join(RING_MODES)}, got "
+                                    f"{rings!r}")
+    t0 = time.perf_counter()
+    model = NodalModel(t, ring_stiffness_ratio=ring_stiffness_ratio, hinge_stiffness=hinge_stiffness)
+    reduced_model = NodalModel(t)
+    records = []
+    for s in designed_states(t):
+        reduced = state_stability(reduced_model, s, rings="rigid")
+        full = relaxed_stability(model, s, rings=rings)[1] if hinge_stiffness > 0 else \
+            state_stability(model, s, rings=rings)
+        records.append(_state_record(reduced, full))
+    path = compression(model, rings=rings)
+    zero = zero_force_states(model, path)
+    order = _collapse_order(t, zero)
+    full_barriers = [None] * t.m
+    for layer, b in zip(order, barriers(zero)):
+        full_barriers[layer] = float(b)
+    E = path.energy
+    peaks = [float(E[i]) for i in range(1, len(E) - 1) if E[i] > E[i - 1] and E[i] >= E[i + 1]]
+    from .nodal import Coordinates
+
+    coords = Coordinates(model, rings, height=True)
+    path_record = {"displacement": (path.height[0] - path.height).tolist(), "height": path.height.tolist(),
+                   "force": path.force.tolist(), "energy": path.energy.tolist(),
+                   "layer_energy": _layer_energy(model, coords, path), "layer_heights": path.layer_heights.tolist(),
+                   "residual": path.residual.tolist(), "stop": path.stop}
+    sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio) if robustness else None
+    return Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
+                      full_barriers, [float(b) for b in t.barrier], peaks,
+                      None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
+                      {} if sweep is None else sweep.to_dict())

@@ -1,0 +1,63 @@
+"""``cko simulate`` and ``cko.simulation.simulate``: the record, the files, and refusals of bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+import cko
+from cko.files import write_json
+from cko.simulation.simulate import simulate
+from untrusted import assert_no_partial, assert_refused, run_cko
+
+SPEC = {"name": "fig12a-n6", "kind": "energy", "n": 6,
+        "targets": [{"h1": 0.6, "h2": 0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0, "barrier": 5e-4}]}
+
+
+@pytest.fixture(scope="module")
+def designed(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sim") / "fig12a"
+    d.mkdir()
+    write_json(d / "design.json", cko.solve(SPEC).to_dict())
+    return d
+
+
+def test_the_record_has_every_field_and_the_rigid_model_is_the_design():
+    t = cko.solve(SPEC).tessellation
+    s = simulate(t, rings="rigid", robustness=False).to_dict()
+    assert set(s) >= {"rings", "hinge_stiffness", "ring_stiffness_ratio", "states", "path", "collapse_order",
+                      "barriers_full", "barriers_reduced", "path_peaks", "robust_up_to_k", "seconds"}
+    assert len(s["states"]) == t.m + 1 and s["collapse_order"] == [0, 1]
+    np.testing.assert_allclose(s["barriers_full"], t.barrier, rtol=1e-8)
+    np.testing.assert_allclose(s["barriers_reduced"], t.barrier, rtol=0)
+    np.testing.assert_allclose(s["path_peaks"], t.barrier, rtol=1e-2)        # sampled peaks of the path
+    path = s["path"]
+    assert len(path["force"]) == len(path["energy"]) == len(path["layer_energy"]) == len(path["displacement"])
+    assert max(path["residual"]) <= 1e-8 / t.c[0] and path["stop"] == "all layers folded"
+    # with rigid rings and no hinges the creases hold all the energy
+    np.testing.assert_allclose(np.sum(path["layer_energy"], axis=1), path["energy"], rtol=1e-9, atol=1e-18)
+
+
+@pytest.mark.slow
+def test_cko_simulate_writes_the_record_and_the_plot(designed):
+    r = run_cko("simulate", designed)
+    assert r.code == 0, r.stderr
+    assert "collapse order (bottom = 1): 1, 2" in r.stdout and "bistable up to K = " in r.stdout
+    sim = json.loads((designed / "simulation.json").read_text())
+    assert sim["rings"] == "free" and sim["hinge_stiffness"] == 0.0
+    np.testing.assert_allclose(sim["barriers_full"], sim["barriers_reduced"], rtol=1e-3)
+    assert all(s["stable_full"] for s in sim["states"]) and sim["robust_up_to_k"] > 0
+    assert (designed / "compression.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert_no_partial(designed)
+
+
+@pytest.mark.parametrize("args, needle", [(["--rings", "loose"], "invalid choice"),
+                                          (["--hinge-stiffness", "nan"], "hinge-stiffness"),
+                                          (["--hinge-stiffness", "-1"], "'hinge_stiffness'"),
+                                          (["--ring-stiffness-ratio", "0"], "'ring_stiffness_ratio'")])
+def test_bad_options_are_refused_in_one_line(designed, args, needle):
+    assert_refused(run_cko("simulate", designed, *args, "--no-robustness"), 2, needle)
+
+
+def test_a_directory_without_a_design_is_refused(tmp_path):
+    assert_refused(run_cko("simulate", tmp_path), 2, "design.json")
