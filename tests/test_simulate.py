@@ -61,3 +61,18 @@ def test_bad_options_are_refused_in_one_line(designed, args, needle):
 
 def test_a_directory_without_a_design_is_refused(tmp_path):
     assert_refused(run_cko("simulate", tmp_path), 2, "design.json")
+
+
+@pytest.mark.slow
+def test_identical_layers_collapsing_together_get_no_barrier():
+    """The hyperboloid of figure 8a is symmetric: its mirror layers snap together on the symmetric branch."""
+    from cko.pipeline.catalog import load_catalogs
+
+    t = cko.solve(load_catalogs(["config/catalogs/paper.yaml"])["fig8a-hyperboloid"]).tessellation
+    s = simulate(t, rings="rigid", robustness=False)
+    assert s.notes and all("collapse together" in n for n in s.notes)
+    pairs = [sorted(map(int, n.split("[")[1].split("]")[0].split(", "))) for n in s.notes]
+    assert all(a + b == t.m - 1 for a, b in pairs)                       # mirror layers: i and m - 1 - i
+    for a, b in pairs:
+        assert s.barriers_full[a] is None and s.barriers_full[b] is None
+        assert t.barrier[a] == pytest.approx(t.barrier[b], rel=1e-9)

@@ -195,6 +195,8 @@ def _cmd_simulate(args, out):
     print("barriers full / designed: " + "; ".join(
         f"{b if b is None else f'{b:.6g}'} / {r:.6g}" for b, r in zip(sim.barriers_full, sim.barriers_reduced)),
         file=out)
+    for note in sim.notes:
+        print(f"note: {note}", file=out)
     if not args.no_robustness:
         k = sim.robust_up_to_k
         print(f"bistable up to K = {k:.3g}" if k is not None else "not bistable even at the smallest K tested",

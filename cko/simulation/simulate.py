@@ -52,6 +52,11 @@ class Simulation:
         The largest hinge stiffness at which every designed state is still stable (None: not computed
         or not even the smallest tested).
     seconds : float
+    robustness : dict
+        The sweep (:class:`~cko.simulation.robustness.Robustness`).
+    notes : list of str
+        What the numbers do not say: layers that collapse together (no branch switching yet), layers
+        that did not snap.
     """
 
     rings: str
@@ -66,6 +71,7 @@ class Simulation:
     robust_up_to_k: float | None
     seconds: float
     robustness: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
 
     def to_dict(self):
         return asdict(self)
@@ -95,16 +101,28 @@ def _layer_energy(model, coords, path):
     return out
 
 
+#: A layer is snapping at a saddle when its height is further than this fraction of ``h1 - h2`` from both of
+#: its states (a layer on a stable branch at zero force sits exactly at one of them).
+SNAPPING_FRACTION = 0.05
+
+
 def _collapse_order(t, states):
-    """The snapping layer of each saddle: the one furthest, relative to ``h1 - h2``, from both its states."""
-    order = []
+    """The snapping layers of each saddle, in path order: ``[[layer], [layer, layer], ...]``.
+
+    A saddle with more than one snapping layer is a simultaneous collapse (layers with equal force
+    peaks, e.g. mirror layers, on the branch that keeps them equal): its energy is not one layer's barrier.
+    """
+    groups, seen = [], set()
     for s in states:
         if s.kind == "saddle":
             h = s.layer_heights
             far = np.minimum(np.abs(h - t.h1), np.abs(h - t.h2)) / (t.h1 - t.h2)
-            far[order] = -1.0
-            order.append(int(np.argmax(far)))
-    return order
+            snapping = [int(i) for i in np.argsort(-far) if far[i] > SNAPPING_FRACTION and i not in seen]
+            if not snapping:
+                snapping = [int(i) for i in np.argsort(-far) if i not in seen][:1]
+            seen.update(snapping)
+            groups.append(snapping)
+    return groups
 
 
 def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAULT_RING_STIFFNESS_RATIO,
@@ -150,10 +168,19 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
         records.append(_state_record(reduced, full))
     path = compression(model, rings=rings)
     zero = zero_force_states(model, path)
-    order = _collapse_order(t, zero)
-    full_barriers = [None] * t.m
-    for layer, b in zip(order, barriers(zero)):
-        full_barriers[layer] = float(b)
+    groups = _collapse_order(t, zero)
+    order = [i for g in groups for i in g]
+    full_barriers, notes = [None] * t.m, []
+    for group, b in zip(groups, barriers(zero)):
+        if len(group) == 1:
+            full_barriers[group[0]] = float(b)
+        else:
+            notes.append(f"layers {sorted(group)} collapse together on the path (equal force peaks, e.g. mirror "
+                         f"layers: a bifurcation this path does not leave): their saddle's energy {b:.6g} is not one "
+                         "layer's barrier, so their barriers_full are null")
+    missing = [i for i in range(t.m) if i not in order]
+    if missing:
+        notes.append(f"layers {missing} did not snap on the path: their barriers_full are null")
     E = path.energy
     peaks = [float(E[i]) for i in range(1, len(E) - 1) if E[i] > E[i - 1] and E[i] >= E[i + 1]]
     from .nodal import Coordinates
@@ -167,4 +194,4 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
     return Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
                       full_barriers, [float(b) for b in t.barrier], peaks,
                       None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
-                      {} if sweep is None else sweep.to_dict())
+                      {} if sweep is None else sweep.to_dict(), notes)
