@@ -11,3 +11,8 @@ fabrication:
 
 # Draw the figures 4-7 of the paper into outputs/figures.
 figures: true
+
+# Simulate every design in the nodal bar-and-hinge model (cko simulate: stability in the full
+# model, the compression path, barriers, "bistable up to K"): outputs/<design>/simulation.json.
+# Opt-in: about 1 s per one-layer design and 3-10 s per multilayer one on this machine.
+simulate: false

@@ -76,3 +76,43 @@ def test_identical_layers_collapsing_together_get_no_barrier():
     for a, b in pairs:
         assert s.barriers_full[a] is None and s.barriers_full[b] is None
         assert t.barrier[a] == pytest.approx(t.barrier[b], rel=1e-9)
+
+
+def test_the_batch_entry_records_every_outcome(tmp_path):
+    from cko.pipeline.batch import simulate_entry
+
+    made = tmp_path / "made"
+    made.mkdir()
+    write_json(made / "design.json", cko.solve(SPEC).to_dict())
+    r = simulate_entry(made, rings="rigid", robustness=False)
+    on_disk = json.loads((made / "simulation.json").read_text())
+    assert r["status"] == on_disk["status"] == "ok" and on_disk["collapse_order"] == [0, 1]
+    not_made = tmp_path / "not-made"
+    not_made.mkdir()
+    write_json(not_made / "design.json", {"name": "far", "status": "infeasible", "reason": "no design"})
+    assert simulate_entry(not_made)["status"] == "skipped"
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "design.json").write_text("{not json")
+    r = simulate_entry(broken)
+    assert r["status"] == "invalid" and json.loads((broken / "simulation.json").read_text())["status"] == "invalid"
+    assert not (not_made / "compression.png").exists() and not (broken / "compression.png").exists()
+
+
+@pytest.mark.parametrize("full, reduced, rings, order, expected", [
+    ([True, True], [True, True], "free", ([0], [0]), ("yes", "yes")),
+    ([True, False], [True, True], "free", ([0], [0]), ("only with rigid rings", "yes")),
+    ([True, None], [True, True], "free", ([0], [1]), ("undecided", "no")),
+    ([False, True], [False, True], "rigid", ([0], [0]), ("no", "yes")),
+])
+def test_summary_columns_say_what_the_simulation_found(tmp_path, full, reduced, rings, order, expected):
+    from cko.pipeline.summary import _simulation_columns
+
+    states = [{"stable_full": f, "stable_reduced": r} for f, r in zip(full, reduced)]
+    write_json(tmp_path / "simulation.json", {"status": "ok", "rings": rings, "states": states,
+                                              "collapse_order": order[0], "designed_order": order[1],
+                                              "robust_up_to_k": 2.5e-5})
+    cols = _simulation_columns(tmp_path)
+    assert (cols["stable_full_model"], cols["collapse_as_designed"]) == expected and cols["robust_up_to_k"] == "2.5e-05"
+    write_json(tmp_path / "simulation.json", {"status": "skipped", "reason": "design infeasible"})
+    assert set(_simulation_columns(tmp_path).values()) == {""}

@@ -243,3 +243,32 @@ def test_an_interrupted_run_leaves_no_complete_looking_file(tmp_path):
     assert all((out / f).exists() for f in finals)
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
     assert json.loads((out / "fabrication.json").read_text())["status"] == "ok"
+
+
+@pytest.mark.slow
+def test_simulation_is_an_opt_in_rule_that_never_stops_the_batch(tmp_path):
+    """config simulate: true adds simulation.json to every design and three summary columns."""
+    d = copy_project(tmp_path)
+    catalog = {"designs": {
+        "bilayer": {"kind": "energy", "n": 6, "targets": [{"h1": 0.6, "h2": 0, "barrier": 1e-4},
+                                                           {"h1": 0.4, "h2": 0, "barrier": 5e-4}],
+                    "fabrication": {"scale_mm": 40, "solid": "none"}},
+        "unreachable": {"kind": "energy", "n": 10, "targets": [{"h1": 0.8, "h2": 0, "barrier": 1e-5}]}}}
+    (d / "c.yaml").write_text(yaml.safe_dump(catalog))
+    p = snakemake(d, "--cores", "2", "--config", "catalog=c.yaml", "figures=False", "simulate=True")
+    assert p.returncode == 0, p.stderr[-3000:]
+    sim = json.loads((d / "outputs/bilayer/simulation.json").read_text())
+    assert sim["status"] == "ok" and sim["collapse_order"] == sim["designed_order"] == [0, 1]
+    assert (d / "outputs/bilayer/compression.png").read_bytes()[:4] == b"\x89PNG"
+    skipped = json.loads((d / "outputs/unreachable/simulation.json").read_text())
+    assert skipped["status"] == "skipped" and "infeasible" in skipped["reason"]
+    rows = {r["design"]: r for r in csv.DictReader(open(d / "outputs/summary.csv"))}
+    assert rows["bilayer"]["stable_full_model"] == "yes" and rows["bilayer"]["collapse_as_designed"] == "yes"
+    assert float(rows["bilayer"]["robust_up_to_k"]) > 0
+    assert rows["unreachable"]["stable_full_model"] == ""
+    # without the option no simulation runs
+    (tmp_path / "off").mkdir()
+    d2 = copy_project(tmp_path / "off")
+    (d2 / "c.yaml").write_text(yaml.safe_dump(catalog))
+    p = snakemake(d2, "--cores", "2", "--config", "catalog=c.yaml", "figures=False", "--dry-run")
+    assert p.returncode == 0 and "simulate_design" not in p.stdout

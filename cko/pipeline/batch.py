@@ -21,7 +21,7 @@ from ..errors import BusyError, CkoError, FabricationError, InfeasibleDesignErro
 from ..files import atomic_path, directory_lock, remove_stale_temporaries, write_json
 from ..status import Status
 
-__all__ = ["STATUSES", "solve_entry", "fabricate_entry", "analyze_entry", "write_placeholder", "read_json"]
+__all__ = ["STATUSES", "solve_entry", "fabricate_entry", "simulate_entry", "analyze_entry", "write_placeholder", "read_json"]
 
 #: The values of :class:`cko.status.Status` (what each means and who sets it), in the order a summary lists
 #: them: ``ok``, ``check failed``, ``infeasible``, ``invalid``, ``fabrication refused``, ``error``, ``skipped``.
@@ -168,6 +168,46 @@ def fabricate_entry(directory, **options):
                                   record["reason"] or record["status"])
         record["seconds"] = time.perf_counter() - t0
         write_json(os.path.join(directory, RECORD_FILE), record)
+    return record
+
+
+def simulate_entry(directory, **options):
+    """Simulate the design in ``directory`` (:func:`cko.pipeline.simulation_files.simulate_directory`); never raise.
+
+    ``simulation.json`` always exists afterwards: the simulation with ``status`` ``ok``, or a record
+    ``{"name", "status", "reason"}``: ``skipped`` (the design was not made), ``invalid`` (a bad
+    design.json or option), ``check failed`` (no equilibrium path), ``error`` (a bug).
+
+    Raises
+    ------
+    BusyError
+        Another cko process is writing ``directory``.
+    """
+    from ..design.record import DESIGN_FILE, not_made, read_json_object
+    from ..simulation.path import PathError
+    from .simulation_files import SIMULATION_FILE, simulate_directory
+
+    directory = os.fspath(directory)
+    name = os.path.basename(os.path.normpath(directory))
+    try:
+        design = read_json_object(os.path.join(directory, DESIGN_FILE))
+        name = design["name"] if isinstance(design.get("name"), str) else name
+        if not_made(design):
+            record = {"name": name, "status": Status.SKIPPED,
+                      "reason": f"design {design['status']}: {design.get('reason', '')}"}
+        else:
+            ok = {"name": name, "status": Status.OK, "reason": ""}
+            return {**simulate_directory(directory, extra=ok, **options).to_dict(), **ok}
+    except BusyError:
+        raise
+    except PathError as exc:
+        record = {"name": name, "status": Status.CHECK_FAILED, "reason": f"no equilibrium path: {exc}"}
+    except CkoError as exc:
+        record = {"name": name, "status": Status.INVALID, "reason": str(exc)}
+    except Exception as exc:                                  # a bug: this entry fails, the batch goes on
+        record = {"name": name, **_unexpected(exc)}
+    with directory_lock(directory):
+        write_json(os.path.join(directory, SIMULATION_FILE), record)
     return record
 
 

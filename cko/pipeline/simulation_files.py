@@ -64,8 +64,11 @@ def plot_compression(sim, t, path):
     plt.close(fig)
 
 
-def simulate_directory(directory, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=None, robustness=True):
+def simulate_directory(directory, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=None, robustness=True,
+                       extra=None):
     """Simulate the design in ``directory``; write ``simulation.json`` and ``compression.png``; return the record.
+
+    ``extra``: fields added to ``simulation.json`` (the batch adds its ``name``, ``status`` and ``reason``).
 
     Raises
     ------
@@ -96,5 +99,5 @@ def simulate_directory(directory, *, rings="free", hinge_stiffness=0.0, ring_sti
     with directory_lock(directory):
         with atomic_path(os.path.join(directory, PLOT_FILE)) as tmp:
             plot_compression(sim, t, tmp)
-        write_json(os.path.join(directory, SIMULATION_FILE), sim.to_dict())
+        write_json(os.path.join(directory, SIMULATION_FILE), {**sim.to_dict(), **(extra or {})})
     return sim

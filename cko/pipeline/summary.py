@@ -1,7 +1,8 @@
 """The summary of a batch: one row per catalog entry, as CSV and as an HTML page.
 
-Reads what :mod:`cko.pipeline.batch` wrote into ``ROOT/<name>/`` (``design.json`` and
-``fabrication.json``, or ``analysis.json`` for units) and nothing else.
+Reads what :mod:`cko.pipeline.batch` wrote into ``ROOT/<name>/`` (``design.json``,
+``fabrication.json`` and, when the batch simulates, ``simulation.json``; ``analysis.json`` for
+units) and nothing else.
 Lengths in design units, barriers ``U/(EA c_1)``, times in seconds.
 """
 
@@ -21,7 +22,7 @@ __all__ = ["COLUMNS", "summary_rows", "write_summary_csv", "write_summary_html"]
 #: Columns of ``summary.csv``, in order.
 COLUMNS = ("design", "kind", "status", "reason", "layers", "cells_per_layer", "cells", "developable",
            "max_ring_error", "max_facet_error", "barriers", "solve_seconds", "fabricate_seconds", "files",
-           "thumbnail")
+           "thumbnail", "stable_full_model", "collapse_as_designed", "robust_up_to_k")
 
 
 def _fmt(x, spec=".3g"):
@@ -48,7 +49,29 @@ def _design_row(name, directory):
         "solve_seconds": _fmt(d.get("seconds"), ".3f"), "fabricate_seconds": _fmt(fab.get("seconds"), ".3f"),
         "files": ";".join(["design.json"] + fab.get("files", [])),
         "thumbnail": "pattern.png",
+        **_simulation_columns(directory),
     }
+
+
+def _simulation_columns(directory):
+    """The nodal simulation's columns (``simulation.json`` of ``cko simulate`` or the batch), blank without one."""
+    path = os.path.join(directory, "simulation.json")
+    sim = read_json(path) if os.path.exists(path) else {}
+    if sim.get("status", Status.OK) != Status.OK or "states" not in sim:
+        return {"stable_full_model": "", "collapse_as_designed": "", "robust_up_to_k": ""}
+    full = [s.get("stable_full") for s in sim["states"]]
+    reduced = [s.get("stable_reduced") for s in sim["states"]]
+    if all(x is True for x in full):
+        stable = "yes"
+    elif any(x is None for x in full):
+        stable = "undecided"
+    elif all(x is True for x in reduced) and sim.get("rings") == "free":
+        stable = "only with rigid rings"
+    else:
+        stable = "no"
+    as_designed = "yes" if sim.get("collapse_order") == sim.get("designed_order") else "no"
+    return {"stable_full_model": stable, "collapse_as_designed": as_designed,
+            "robust_up_to_k": _fmt(sim.get("robust_up_to_k"))}
 
 
 def _unit_row(name, directory):
@@ -61,6 +84,7 @@ def _unit_row(name, directory):
         "developable": "", "max_ring_error": "", "max_facet_error": "",
         "barriers": _fmt(a.get("barrier"), ".4g"), "solve_seconds": _fmt(a.get("seconds"), ".3f"),
         "fabricate_seconds": "", "files": "analysis.json;landscape.png", "thumbnail": "landscape.png",
+        "stable_full_model": "", "collapse_as_designed": "", "robust_up_to_k": "",
     }
 
 

@@ -44,6 +44,8 @@ class Simulation:
         ``stop``.
     collapse_order : list of int
         Layers (bottom = 0) in the order they snap on the path.
+    designed_order : list of int
+        The order the reduced model predicts (:func:`cko.compression_path`: ascending peak force).
     barriers_full, barriers_reduced : list of float
         Per layer, bottom first: the full model's mountain-pass barrier on the path, the designed one.
     path_peaks : list of float
@@ -65,6 +67,7 @@ class Simulation:
     states: list
     path: dict
     collapse_order: list
+    designed_order: list
     barriers_full: list
     barriers_reduced: list
     path_peaks: list
@@ -191,7 +194,9 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
                    "layer_energy": _layer_energy(model, coords, path), "layer_heights": path.layer_heights.tolist(),
                    "residual": path.residual.tolist(), "stop": path.stop}
     sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio) if robustness else None
+    from ..design.compression import compression_path
+
     return Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
-                      full_barriers, [float(b) for b in t.barrier], peaks,
+                      [int(i) for i in compression_path(t).order], full_barriers, [float(b) for b in t.barrier], peaks,
                       None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
                       {} if sweep is None else sweep.to_dict(), notes)

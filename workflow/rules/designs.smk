@@ -37,3 +37,24 @@ rule fabricate_design:
         "../envs/cko.yaml"
     script:
         "../scripts/fabricate_design.py"
+
+
+# Opt-in (config simulate: true): the nodal bar-and-hinge simulation of every design, after its
+# fabrication (one writer per directory at a time), never stopping the batch.
+rule simulate_design:
+    input:
+        design="outputs/{design}/design.json",
+        fabricated="outputs/{design}/fabrication.json",
+    output:
+        "outputs/{design}/simulation.json",
+    log:
+        "outputs/logs/simulate_design/{design}.log",
+    benchmark:
+        "outputs/benchmarks/simulate_design/{design}.tsv"
+    resources:
+        runtime=30,
+        mem_mb=4000,
+    conda:
+        "../envs/cko.yaml"
+    script:
+        "../scripts/simulate_design.py"

@@ -5,6 +5,7 @@ rule summarize:
     input:
         designs=expand("outputs/{design}/fabrication.json", design=DESIGNS),
         units=expand("outputs/{unit}/analysis.json", unit=UNITS),
+        simulations=expand("outputs/{design}/simulation.json", design=DESIGNS) if config["simulate"] else [],
     output:
         csv=report("outputs/summary.csv", category="Summary"),
         html="outputs/summary.html",

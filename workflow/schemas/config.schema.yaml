@@ -20,4 +20,10 @@ properties:
     description: draw the figures 4-7 of the paper into outputs/figures
     type: boolean
     default: true
+  simulate:
+    description: >
+      simulate every design in the nodal bar-and-hinge model (outputs/<design>/simulation.json;
+      summary columns stable_full_model, collapse_as_designed, robust_up_to_k)
+    type: boolean
+    default: false
 required: [catalog]
