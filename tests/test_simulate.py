@@ -48,6 +48,12 @@ def test_cko_simulate_writes_the_record_and_the_plot(designed):
     np.testing.assert_allclose(sim["barriers_full"], sim["barriers_reduced"], rtol=1e-3)
     assert all(s["stable_full"] for s in sim["states"]) and sim["robust_up_to_k"] > 0
     assert (designed / "compression.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from PIL import Image
+
+    from cko.pipeline.simulation_files import GIF_FRAMES
+
+    with Image.open(designed / "compression.gif") as gif:                  # the tube compressing, frame by frame
+        assert gif.n_frames == GIF_FRAMES and min(gif.size) >= 100
     assert_no_partial(designed)
 
 

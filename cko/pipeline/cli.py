@@ -175,7 +175,7 @@ def _cmd_fabricate(args, out):
 
 
 def _cmd_simulate(args, out):
-    from ..pipeline.simulation_files import PLOT_FILE, SIMULATION_FILE, simulate_directory
+    from ..pipeline.simulation_files import GIF_FILE, PLOT_FILE, SIMULATION_FILE, simulate_directory
     from ..simulation.path import PathError
 
     try:
@@ -201,7 +201,7 @@ def _cmd_simulate(args, out):
         k = sim.robust_up_to_k
         print(f"bistable up to K = {k:.3g}" if k is not None else "not bistable even at the smallest K tested",
               file=out)
-    for name in (SIMULATION_FILE, PLOT_FILE):
+    for name in (SIMULATION_FILE, PLOT_FILE, GIF_FILE):
         print(os.path.join(args.dir, name), file=out)
     return EXIT_OK
 
@@ -258,7 +258,7 @@ def build_parser():
     fb.add_argument("--state", choices=("deployed", "folded"), help="state of the solid and FOLD folded form")
     fb.set_defaults(run=_cmd_fabricate)
     sm = sub.add_parser("simulate", help="nodal bar-and-hinge simulation of a design written by `cko design`: "
-                        "DIR/simulation.json + DIR/compression.png")
+                        "DIR/simulation.json, compression.png, compression.gif")
     sm.add_argument("dir", help="directory holding design.json")
     sm.add_argument("--rings", choices=("free", "rigid"), default="free",
                     help="free: only the end rings are rigid plates (default); rigid: every ring (the reduced model)")

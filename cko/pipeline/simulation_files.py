@@ -10,6 +10,9 @@ and the two files written atomically under the directory's lock:
     Energy and force against the top's displacement, the energy of each
     layer's creases, with the reduced model's path (:func:`cko.compression_path`)
     beside the nodal one.
+``compression.gif``
+    The tube compressing along the path (:data:`GIF_FRAMES` frames, read back
+    before it counts as written).
 """
 
 from __future__ import annotations
@@ -18,10 +21,64 @@ import os
 
 from ..errors import FabricationError
 
-__all__ = ["simulate_directory", "plot_compression", "SIMULATION_FILE", "PLOT_FILE"]
+__all__ = ["simulate_directory", "plot_compression", "animate_compression", "SIMULATION_FILE", "PLOT_FILE",
+           "GIF_FILE", "GIF_FRAMES"]
 
 SIMULATION_FILE = "simulation.json"
 PLOT_FILE = "compression.png"
+GIF_FILE = "compression.gif"
+#: Frames of ``compression.gif``: path points evenly spaced in arc length of the top's height.
+GIF_FRAMES = 36
+
+
+def animate_compression(sim, model, path, *, frames=GIF_FRAMES, fps=8):
+    """``compression.gif``: the facet mesh at ``frames`` points of the path, side view; returns the frame count.
+
+    Raises
+    ------
+    VerificationError
+        The written GIF does not read back with ``frames`` frames.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from PIL import Image
+
+    from ..errors import VerificationError
+
+    P = np.asarray(sim.positions)
+    H = np.asarray(sim.path["height"])
+    travel = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(H)) + 1e-300)])
+    picks = np.searchsorted(travel, np.linspace(0.0, travel[-1], frames)).clip(0, len(H) - 1)
+    faces = model.faces
+    lo, hi = P.reshape(-1, 3).min(axis=0), P.reshape(-1, 3).max(axis=0)
+    fig = plt.figure(figsize=(4, 4))
+    ax = fig.add_subplot(projection="3d")
+
+    def draw(k):
+        ax.clear()
+        X = P[picks[k]]
+        ax.add_collection3d(Poly3DCollection(X[faces], facecolors="tab:orange", edgecolors="0.3", linewidths=0.3,
+                                             alpha=0.9))
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(hi - lo + 1e-12)
+        ax.view_init(elev=12, azim=-60)
+        ax.set_axis_off()
+        ax.set_title(f"height {H[picks[k]]:.4g}, force {sim.path['force'][picks[k]]:+.3g} EA", fontsize=8)
+
+    FuncAnimation(fig, draw, frames=frames).save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    with Image.open(path) as im:
+        count = getattr(im, "n_frames", 1)
+    if count != frames:
+        raise VerificationError(f"{GIF_FILE}: {count} frames read back instead of {frames}")
+    return count
 
 
 def plot_compression(sim, t, path):
@@ -96,8 +153,12 @@ def simulate_directory(directory, *, rings="free", hinge_stiffness=0.0, ring_sti
     ratio = DEFAULT_RING_STIFFNESS_RATIO if ring_stiffness_ratio is None else ring_stiffness_ratio
     sim = simulate(t, rings=rings, hinge_stiffness=hinge_stiffness, ring_stiffness_ratio=ratio,
                    robustness=robustness)
+    from ..simulation.nodal import NodalModel
+
     with directory_lock(directory):
         with atomic_path(os.path.join(directory, PLOT_FILE)) as tmp:
             plot_compression(sim, t, tmp)
+        with atomic_path(os.path.join(directory, GIF_FILE)) as tmp:
+            animate_compression(sim, NodalModel(t), tmp)
         write_json(os.path.join(directory, SIMULATION_FILE), {**sim.to_dict(), **(extra or {})})
     return sim

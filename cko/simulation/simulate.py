@@ -59,6 +59,9 @@ class Simulation:
     notes : list of str
         What the numbers do not say: layers that collapse together (no branch switching yet), layers
         that did not snap.
+
+    Besides the record, ``positions`` holds the node positions ``(N, 3)`` of every path point (for
+    :func:`cko.pipeline.simulation_files.animate_compression`; not in ``to_dict()``).
     """
 
     rings: str
@@ -196,7 +199,10 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
     sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio) if robustness else None
     from ..design.compression import compression_path
 
-    return Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
-                      [int(i) for i in compression_path(t).order], full_barriers, [float(b) for b in t.barrier], peaks,
-                      None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
-                      {} if sweep is None else sweep.to_dict(), notes)
+    sim = Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
+                     [int(i) for i in compression_path(t).order], full_barriers, [float(b) for b in t.barrier], peaks,
+                     None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
+                     {} if sweep is None else sweep.to_dict(), notes)
+    base = model.positions(1)
+    sim.positions = [coords.positions(y, base) for y in path.coordinates]      # not in the record: for pictures
+    return sim
