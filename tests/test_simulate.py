@@ -102,7 +102,8 @@ def test_the_batch_entry_records_every_outcome(tmp_path):
     (broken / "design.json").write_text("{not json")
     r = simulate_entry(broken)
     assert r["status"] == "invalid" and json.loads((broken / "simulation.json").read_text())["status"] == "invalid"
-    assert not (not_made / "compression.png").exists() and not (broken / "compression.png").exists()
+    for d in (not_made, broken):                          # a picture saying why, and no animation
+        assert (d / "compression.png").read_bytes()[:4] == b"\x89PNG" and not (d / "compression.gif").exists()
 
 
 @pytest.mark.parametrize("full, reduced, rings, order, expected", [

@@ -262,6 +262,7 @@ def test_simulation_is_an_opt_in_rule_that_never_stops_the_batch(tmp_path):
     assert (d / "outputs/bilayer/compression.png").read_bytes()[:4] == b"\x89PNG"
     skipped = json.loads((d / "outputs/unreachable/simulation.json").read_text())
     assert skipped["status"] == "skipped" and "infeasible" in skipped["reason"]
+    assert (d / "outputs/unreachable/compression.png").exists()            # the placeholder the report shows
     rows = {r["design"]: r for r in csv.DictReader(open(d / "outputs/summary.csv"))}
     assert rows["bilayer"]["stable_full_model"] == "yes" and rows["bilayer"]["collapse_as_designed"] == "yes"
     assert float(rows["bilayer"]["robust_up_to_k"]) > 0

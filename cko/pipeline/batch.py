@@ -174,8 +174,9 @@ def fabricate_entry(directory, **options):
 def simulate_entry(directory, **options):
     """Simulate the design in ``directory`` (:func:`cko.pipeline.simulation_files.simulate_directory`); never raise.
 
-    ``simulation.json`` always exists afterwards: the simulation with ``status`` ``ok``, or a record
-    ``{"name", "status", "reason"}``: ``skipped`` (the design was not made), ``invalid`` (a bad
+    ``simulation.json`` and ``compression.png`` always exist afterwards: the simulation with
+    ``status`` ``ok`` (and ``compression.gif``), or a record ``{"name", "status", "reason"}`` with a
+    placeholder picture saying why: ``skipped`` (the design was not made), ``invalid`` (a bad
     design.json or option), ``check failed`` (no equilibrium path), ``error`` (a bug).
 
     Raises
@@ -185,7 +186,7 @@ def simulate_entry(directory, **options):
     """
     from ..design.record import DESIGN_FILE, not_made, read_json_object
     from ..simulation.path import PathError
-    from .simulation_files import SIMULATION_FILE, simulate_directory
+    from .simulation_files import GIF_FILE, PLOT_FILE, SIMULATION_FILE, simulate_directory
 
     directory = os.fspath(directory)
     name = os.path.basename(os.path.normpath(directory))
@@ -208,6 +209,11 @@ def simulate_entry(directory, **options):
         record = {"name": name, **_unexpected(exc)}
     with directory_lock(directory):
         write_json(os.path.join(directory, SIMULATION_FILE), record)
+        write_placeholder(os.path.join(directory, PLOT_FILE), f"{name}: no simulation",
+                          record["reason"] or record["status"])
+        stale = os.path.join(directory, GIF_FILE)                 # an earlier run's animation is not this design's
+        if os.path.isfile(stale) and not os.path.islink(stale):
+            os.remove(stale)
     return record
 
 

@@ -46,7 +46,8 @@ rule simulate_design:
         design="outputs/{design}/design.json",
         fabricated="outputs/{design}/fabrication.json",
     output:
-        "outputs/{design}/simulation.json",
+        record="outputs/{design}/simulation.json",
+        plot=report("outputs/{design}/compression.png", category="Simulations", labels={"design": "{design}"}),
     log:
         "outputs/logs/simulate_design/{design}.log",
     benchmark:

@@ -1,4 +1,4 @@
-"""Rule simulate_design: outputs/<design>/ -> simulation.json (and compression.png when the design was made)."""
+"""Rule simulate_design: outputs/<design>/ -> simulation.json, compression.png (a placeholder when not simulated), compression.gif."""
 import os
 import sys
 
@@ -6,5 +6,5 @@ with open(snakemake.log[0], "w") as log:  # noqa: F821 (snakemake is injected)
     sys.stdout = sys.stderr = log
     from cko.pipeline.batch import simulate_entry
 
-    r = simulate_entry(os.path.dirname(snakemake.output[0]))  # noqa: F821
+    r = simulate_entry(os.path.dirname(snakemake.output.record))  # noqa: F821
     print(f"{r['name']}: {r['status']}{': ' + r['reason'] if r.get('reason') else ''}")
