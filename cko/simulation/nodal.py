@@ -86,12 +86,12 @@ class NodalModel:
     rest: str = "deployed"
 
     def __post_init__(self):
-        for name in ("ring_stiffness_ratio", "hinge_stiffness"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(value) or value < 0 or (name == "ring_stiffness_ratio" and value == 0):
-                raise InvalidParameterError(f"simulation option {name!r} must be a finite number "
-                                            f"{'> 0' if name == 'ring_stiffness_ratio' else '>= 0'}, got {value!r}")
+        from ..inputs import positive_number
+
+        for name, zero in (("ring_stiffness_ratio", False), ("hinge_stiffness", True)):
+            object.__setattr__(self, name, positive_number(getattr(self, name), name, allow_zero=zero, at_most=None,
+                                                           unit="EA (dimensionless)", error=InvalidParameterError,
+                                                           prefix="simulation option"))
         if self.rest not in ("deployed", "flat"):
             raise InvalidParameterError(f"simulation option 'rest' must be 'deployed' or 'flat', got {self.rest!r}")
 
@@ -270,6 +270,19 @@ class Coordinates:
     @property
     def size(self):
         return self._layout[2]
+
+    @cached_property
+    def scale(self):
+        """``(size,)``: each coordinate's length scale, the ring's radius for a twist, 1 for a length.
+
+        Dividing a gradient by it gives forces (a twist's torque as the tangential force at its ring),
+        scaling a Hessian by it on both sides gives every eigenvalue per length squared.
+        """
+        s = np.ones(self.size)
+        R = self.model.tessellation.radii
+        for ring, _, ip in self._layout[1]:
+            s[ip] = R[ring]
+        return s
 
     def from_positions(self, X):
         """The coordinates ``q`` of node positions ``X`` (plates read from their first node)."""

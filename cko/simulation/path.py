@@ -162,9 +162,7 @@ class _State:
         self.y_prev = self.y.copy()
         _, self.iz, _ = coords._layout[1][-1]
         self.free = np.setdiff1d(np.arange(coords.size), [self.iz])
-        self.D = np.ones(coords.size)
-        for r, _, ip in coords._layout[1]:
-            self.D[ip] = model.tessellation.radii[r]
+        self.D = coords.scale
         self.contact = []
         self.C = np.zeros((0, coords.size))
         self.d = np.zeros(0)

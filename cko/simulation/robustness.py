@@ -128,11 +128,7 @@ def relax(model: NodalModel, states, *, rings="free", max_iterations=200):
 
 def _force(coords, g):
     """The largest residual force component of gradient ``g`` (twists as tangential forces at their radius)."""
-    scale = np.ones(coords.size)
-    R = coords.model.tessellation.radii
-    for ring, _, ip in coords._layout[1]:
-        scale[ip] = R[ring]
-    return float(np.max(np.abs(g / scale), initial=0.0))
+    return float(np.max(np.abs(g / coords.scale), initial=0.0))
 
 
 def relaxed_stability(model: NodalModel, states, *, rings="free"):
@@ -173,14 +169,15 @@ class Robustness:
         return asdict(self)
 
 
-def hinge_robustness(t, *, rings="free", k_min=1e-6, k_max=1.0, ratio=None, refine=4):
+def hinge_robustness(t, *, rings="free", k_min=1e-6, k_max=1.0, ratio=None, refine=4, states=None):
     """The largest hinge stiffness ``K = k / EA`` at which every designed state of ``t`` is still stable.
 
     ``K`` runs up a geometric grid from ``k_min`` to ``k_max`` (factor ``sqrt(10)``) until a designed
     state no longer settles into a stable equilibrium near itself (:func:`relax`, each layer nearer its
     designed height than its other state's), then ``refine`` bisection steps (geometric) narrow the
     bracket.  The ring stiffness ratio is ``ratio`` (default
-    :data:`~cko.simulation.nodal.DEFAULT_RING_STIFFNESS_RATIO`).
+    :data:`~cko.simulation.nodal.DEFAULT_RING_STIFFNESS_RATIO`); ``states`` the designed states
+    (default :func:`~cko.simulation.stability.designed_states`).
 
     Returns
     -------
@@ -189,7 +186,7 @@ def hinge_robustness(t, *, rings="free", k_min=1e-6, k_max=1.0, ratio=None, refi
     from .nodal import DEFAULT_RING_STIFFNESS_RATIO
 
     ratio = DEFAULT_RING_STIFFNESS_RATIO if ratio is None else ratio
-    states = designed_states(t)
+    states = designed_states(t) if states is None else states
     tested = []
 
     def passes(k):

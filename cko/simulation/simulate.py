@@ -166,8 +166,12 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
     t0 = time.perf_counter()
     model = NodalModel(t, ring_stiffness_ratio=ring_stiffness_ratio, hinge_stiffness=hinge_stiffness)
     reduced_model = NodalModel(t)
+    from ..design.compression import compression_path
+
+    designed_order = [int(i) for i in compression_path(t).order]
+    states = designed_states(t, designed_order)
     records = []
-    for s in designed_states(t):
+    for s in states:
         reduced = state_stability(reduced_model, s, rings="rigid")
         full = relaxed_stability(model, s, rings=rings)[1] if hinge_stiffness > 0 else \
             state_stability(model, s, rings=rings)
@@ -196,11 +200,9 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
                    "force": path.force.tolist(), "energy": path.energy.tolist(),
                    "layer_energy": _layer_energy(model, coords, path), "layer_heights": path.layer_heights.tolist(),
                    "residual": path.residual.tolist(), "stop": path.stop}
-    sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio) if robustness else None
-    from ..design.compression import compression_path
-
+    sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio, states=states) if robustness else None
     sim = Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
-                     [int(i) for i in compression_path(t).order], full_barriers, [float(b) for b in t.barrier], peaks,
+                     designed_order, full_barriers, [float(b) for b in t.barrier], peaks,
                      None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
                      {} if sweep is None else sweep.to_dict(), notes)
     base = model.positions(1)

@@ -89,12 +89,14 @@ class StateStability:
         return asdict(self)
 
 
-def designed_states(t):
+def designed_states(t, order=None):
     """The tessellation's ``m + 1`` designed stable states: per-layer state arrays (1 deployed, 2 folded),
-    all deployed first, then the layers folded one by one in the order of :func:`cko.compression_path`."""
-    from ..design.compression import compression_path
+    all deployed first, then the layers folded one by one in the order of :func:`cko.compression_path`
+    (or ``order``, when the caller has it)."""
+    if order is None:
+        from ..design.compression import compression_path
 
-    order = compression_path(t).order
+        order = compression_path(t).order
     states = np.ones(t.m, int)
     out = [states.copy()]
     for i in order:
@@ -113,11 +115,8 @@ def mode_wavenumber(displacement):
 
 
 def _scaled_hessian(coords, q, H):
-    """``D^-1 H D^-1`` with ``D`` the radius of the ring for a twist coordinate, 1 for a length."""
-    scale = np.ones(coords.size)
-    R = coords.model.tessellation.radii
-    for ring, _, ip in coords._layout[1]:
-        scale[ip] = R[ring]
+    """``D^-1 H D^-1`` with ``D`` :attr:`~cko.simulation.nodal.Coordinates.scale`."""
+    scale = coords.scale
     Dinv = sp.diags(1.0 / scale)
     return (Dinv @ H @ Dinv).toarray(), scale
 
