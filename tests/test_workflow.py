@@ -267,6 +267,9 @@ def test_simulation_is_an_opt_in_rule_that_never_stops_the_batch(tmp_path):
     assert rows["bilayer"]["stable_full_model"] == "yes" and rows["bilayer"]["collapse_as_designed"] == "yes"
     assert float(rows["bilayer"]["robust_up_to_k"]) > 0
     assert rows["unreachable"]["stable_full_model"] == ""
+    assert "simulation.json;compression.png;compression.gif" in rows["bilayer"]["files"]
+    page = (d / "outputs/summary.html").read_text()
+    assert "<th>stable in the full model</th>" in page and "<th>bistable up to K</th>" in page
     # without the option no simulation runs
     (tmp_path / "off").mkdir()
     d2 = copy_project(tmp_path / "off")

@@ -47,10 +47,22 @@ def _design_row(name, directory):
         "max_ring_error": _fmt(fit.get("max_ring_error")), "max_facet_error": _fmt(fit.get("max_facet_error")),
         "barriers": ";".join(_fmt(L.get("barrier"), ".4g") for L in layers),
         "solve_seconds": _fmt(d.get("seconds"), ".3f"), "fabricate_seconds": _fmt(fab.get("seconds"), ".3f"),
-        "files": ";".join(["design.json"] + fab.get("files", [])),
+        "files": ";".join(["design.json"] + fab.get("files", []) + _simulation_files(directory)),
         "thumbnail": "pattern.png",
         **_simulation_columns(directory),
     }
+
+
+#: The simulation's columns and their headings in ``summary.html`` (shown when the batch simulated).
+SIMULATION_HEADS = {"stable_full_model": "stable in the full model", "collapse_as_designed": "collapse as designed",
+                    "robust_up_to_k": "bistable up to K"}
+
+
+def _simulation_files(directory):
+    """The nodal simulation's files in ``directory`` (``simulation.json`` and its pictures), for ``files``."""
+    names = ("simulation.json", "compression.png", "compression.gif")
+    return [f for f in names if os.path.isfile(os.path.join(directory, f))] \
+        if os.path.isfile(os.path.join(directory, names[0])) else []
 
 
 def _simulation_columns(directory):
@@ -131,8 +143,11 @@ def write_summary_html(rows, path, *, title="cko batch summary", root="."):
              "<p>" + ", ".join(f"<b>{counts[s]}</b> {s}" for s in Status if counts[s]) +
              f" &mdash; {len(rows)} entries. Lengths in design units, barriers U/(EA c<sub>1</sub>), "
              "times in seconds.</p>", "<table><thead><tr>"]
+    simulated = any(r.get("stable_full_model") for r in rows)       # the batch ran the nodal simulation
     head = ["design", "preview", "kind", "status", "reason", "layers", "cells / layer", "ring error",
-            "facet error", "barriers", "solve s", "fabricate s", "files"]
+            "facet error", "barriers", "solve s", "fabricate s"]
+    head += list(SIMULATION_HEADS.values()) if simulated else []
+    head.append("files")
     parts.append("".join(f"<th>{h}</th>" for h in head) + "</tr></thead><tbody>")
     for r in rows:
         base = f"{root}/{r['design']}"
@@ -148,7 +163,7 @@ def write_summary_html(rows, path, *, title="cko batch summary", root="."):
         for key in ("layers", "cells_per_layer", "max_ring_error", "max_facet_error"):
             row.append(f"<td class='num'>{html.escape(str(r[key]))}</td>")
         row.append(f"<td class='num'>{html.escape(r['barriers'].replace(';', ', '))}</td>")
-        for key in ("solve_seconds", "fabricate_seconds"):
+        for key in ("solve_seconds", "fabricate_seconds") + (tuple(SIMULATION_HEADS) if simulated else ()):
             row.append(f"<td class='num'>{html.escape(str(r[key]))}</td>")
         row.append("<td>" + "<br>".join(link(f) for f in r["files"].split(";") if f) + "</td>")
         parts.append(f"<tr class='row-{cls}'>" + "".join(row) + "</tr>")
