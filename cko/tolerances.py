@@ -164,8 +164,12 @@ TOLERANCES = {
     # ---------------------------------------------------------------- the nodal model (cko.simulation)
     "SIMULATION_EIGEN_RTOL": Tolerance(1e-8, RELATIVE, None, "an eigenvalue of the nodal Hessian is zero (a "
                                        "first-order mechanism), of the crease stiffness 1/c_1**2"),
-    "SIMULATION_CONSTRAINT_RTOL": Tolerance(1e-12, RELATIVE, None, "the contact and arc-length equations of the "
-                                            "path hold, of c_1 (or of the step, when larger)"),
+    "SIMULATION_CONSTRAINT_RTOL": Tolerance(1e-12, RELATIVE, None, "the contact equations of the path hold, of "
+                                            "c_1"),
+    "SIMULATION_ARCLENGTH_RTOL": Tolerance(1e-6, RELATIVE, None, "a path point is at its arc-length step, of the "
+                                           "step (the condition only places points along the path)"),
+    "SIMULATION_LANDING_RTOL": Tolerance(1e-6, RELATIVE, None, "a layer folding flat on the path is close enough "
+                                         "to flat to be held there, of c_1"),
     "SIMULATION_FORCE_RTOL": Tolerance(1e-8, RELATIVE, None, "a state of the nodal model is an equilibrium (its "
                                        "largest residual force F/EA), of the crease stiffness times c_1, 1/c_1"),
     # ---------------------------------------------------------------- the range of lengths
@@ -573,7 +577,17 @@ SIMULATION_EIGEN_RTOL = TOLERANCES["SIMULATION_EIGEN_RTOL"].value
 #: leave ~1e-12 of it; a state off equilibrium by more gets no stability verdict.
 SIMULATION_FORCE_RTOL = TOLERANCES["SIMULATION_FORCE_RTOL"].value
 
-#: The continuation's linear equations (contacts held flat, the arc-length
-#: condition) hold to this fraction of ``c_1`` (or of the arc-length step,
-#: when larger): they are linear, so Newton meets them to round-off (~1e-15).
+#: The contact equations of the continuation (layers held flat) hold to this
+#: fraction of ``c_1``: they are linear, so Newton meets them to round-off (~1e-15).
 SIMULATION_CONSTRAINT_RTOL = TOLERANCES["SIMULATION_CONSTRAINT_RTOL"].value
+
+#: A path point's arc-length condition holds to this fraction of its step: the
+#: condition only says where along the path the point lies (an error moves the
+#: point along the path, never off it), so the chord iterations, which meet the
+#: equilibrium quickly but this condition slowly, need not drive it to round-off.
+SIMULATION_ARCLENGTH_RTOL = TOLERANCES["SIMULATION_ARCLENGTH_RTOL"].value
+
+#: A layer folding flat on the path is landed (by a secant on the step) within
+#: this fraction of ``c_1`` of zero height before contact holds it there: the
+#: correction that then pulls it exactly flat is that small, so it converges.
+SIMULATION_LANDING_RTOL = TOLERANCES["SIMULATION_LANDING_RTOL"].value

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["bar_lengths", "bar_energy", "compatibility_matrix"]
+__all__ = ["bar_lengths", "bar_energy", "compatibility_matrix", "SparsePattern", "pair_pattern"]
 
 
 def bar_lengths(X, bars):
@@ -29,15 +29,49 @@ def bar_lengths(X, bars):
     return L, D / L[:, None]
 
 
-def _scatter(pairs, blocks, size):
-    """The symmetric sparse matrix with the ``(B, 2, 3, 2, 3)`` node-pair ``blocks`` of ``pairs`` ``(B, 2)``."""
-    dof = 3 * pairs[:, :, None] + np.arange(3)                    # (B, 2, 3)
-    rows = np.broadcast_to(dof[:, :, :, None, None], blocks.shape)
-    cols = np.broadcast_to(dof[:, None, None, :, :], blocks.shape)
-    return sp.coo_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(size, size)).tocsr()
+class SparsePattern:
+    """A fixed sparsity pattern: the entries ``(rows, cols)`` of a matrix assembled again and again.
+
+    The CSR structure (sorted, duplicates merged) is found once; :meth:`matrix` then sums each
+    assembly's values into it with one ``np.bincount`` (no COO-to-CSR conversion per call: the
+    nodal model's Hessian is assembled at every Newton iteration of the path).
+
+    Parameters
+    ----------
+    rows, cols : int arrays of one shape
+    shape : (int, int)
+
+    Examples
+    --------
+    >>> p = SparsePattern(np.array([0, 1, 0]), np.array([0, 1, 0]), (2, 2))
+    >>> p.matrix(np.array([1.0, 2.0, 3.0])).toarray().tolist()
+    [[4.0, 0.0], [0.0, 2.0]]
+    """
+
+    def __init__(self, rows, cols, shape):
+        key = np.ravel(rows).astype(np.int64) * shape[1] + np.ravel(cols)
+        unique, self.slot = np.unique(key, return_inverse=True)
+        self.indices = (unique % shape[1]).astype(np.int32)
+        self.indptr = np.searchsorted(unique // shape[1], np.arange(shape[0] + 1)).astype(np.int32)
+        self.shape = tuple(shape)
+
+    def matrix(self, values):
+        """The CSR matrix with ``values`` (same shape as ``rows``) at the pattern's entries, duplicates summed."""
+        data = np.bincount(self.slot, weights=np.ravel(values), minlength=len(self.indices))
+        return sp.csr_matrix((data, self.indices.copy(), self.indptr.copy()), shape=self.shape)
 
 
-def bar_energy(X, bars, rest_length, weight, c_ref, *, hessian=True):
+def pair_pattern(pairs, size, per=2):
+    """The :class:`SparsePattern` of ``(B, per, 3, per, 3)`` node blocks of ``pairs`` ``(B, per)`` in a
+    ``(size, size)`` matrix (``per = 2``: bars; ``4``: hinges)."""
+    dof = 3 * np.asarray(pairs)[:, :, None] + np.arange(3)                # (B, per, 3)
+    shape = (len(dof), per, 3, per, 3)
+    rows = np.broadcast_to(dof[:, :, :, None, None], shape)
+    cols = np.broadcast_to(dof[:, None, None, :, :], shape)
+    return SparsePattern(rows, cols, (size, size))
+
+
+def bar_energy(X, bars, rest_length, weight, c_ref, *, hessian=True, pattern=None):
     """Energy ``sum w (L - L0)^2 / (2 L0 c_ref)`` of the bars, its gradient and Hessian.
 
     Parameters
@@ -53,6 +87,8 @@ def bar_energy(X, bars, rest_length, weight, c_ref, *, hessian=True):
         The reference length of the energy (``c_1``).
     hessian : bool
         Also assemble the Hessian.
+    pattern : SparsePattern, optional
+        ``pair_pattern(bars, 3 N)``, kept by a caller that assembles many times.
 
     Returns
     -------
@@ -77,16 +113,18 @@ def bar_energy(X, bars, rest_length, weight, c_ref, *, hessian=True):
     stretch = L - rest_length
     energy = float(0.5 * np.sum(k * stretch * stretch))
     f = (k * stretch)[:, None] * e                                # force on node q, per length
-    grad = np.zeros_like(X)
-    np.add.at(grad, bars[:, 1], f)
-    np.add.at(grad, bars[:, 0], -f)
+    N = len(X)
+    grad = np.stack([np.bincount(bars[:, 1], f[:, c], N) - np.bincount(bars[:, 0], f[:, c], N) for c in range(3)],
+                    axis=1)
     if not hessian:
         return energy, grad, None
     ee = e[:, :, None] * e[:, None, :]
     K = k[:, None, None] * (ee + (1.0 - rest_length / L)[:, None, None] * (np.eye(3) - ee))   # (B, 3, 3)
     sign = np.array([[1.0, -1.0], [-1.0, 1.0]])
     blocks = sign[None, :, None, :, None] * K[:, None, :, None, :]                            # (B, 2, 3, 2, 3)
-    return energy, grad, _scatter(bars, blocks, 3 * len(X))
+    if pattern is None:
+        pattern = pair_pattern(bars, 3 * N)
+    return energy, grad, pattern.matrix(blocks)
 
 
 def compatibility_matrix(X, bars):

@@ -78,7 +78,6 @@ unit length squared.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse
 
 from ..errors import InvalidParameterError
 
@@ -286,7 +285,7 @@ def dihedral_derivatives(X, hinges, reference=None):
     return theta, grad, hess
 
 
-def hinge_energy(X, hinges, rest_angle, stiffness, reference=None):
+def hinge_energy(X, hinges, rest_angle, stiffness, reference=None, pattern=None):
     r"""Energy of linear rotational springs on the hinges, with its gradient and sparse Hessian.
 
     .. math::
@@ -311,6 +310,8 @@ def hinge_energy(X, hinges, rest_angle, stiffness, reference=None):
         Branch of the angles, as for :func:`dihedral_angles`.  Without it ``theta`` is in ``[0, 2 pi)``:
         a hinge near the flat fold (``theta`` near 0 or ``2 pi``) needs a reference (the previous step's
         angles, or ``rest_angle``) for its energy to be continuous.
+    pattern : cko.simulation.bars.SparsePattern, optional
+        ``pair_pattern(hinges, 3 N, per=4)``, kept by a caller that assembles many times.
 
     Returns
     -------
@@ -354,7 +355,9 @@ def hinge_energy(X, hinges, rest_angle, stiffness, reference=None):
         g = g.reshape(H, 12)
         grad = np.bincount(dofs.ravel(), weights=(force[:, None] * g).ravel(), minlength=3 * N)
         blocks = stiffness[:, None, None] * _outer(g, g) + force[:, None, None] * h
-    rows = np.broadcast_to(dofs[:, :, None], (H, 12, 12)).ravel()
-    cols = np.broadcast_to(dofs[:, None, :], (H, 12, 12)).ravel()
-    hess = scipy.sparse.coo_matrix((blocks.ravel(), (rows, cols)), shape=(3 * N, 3 * N)).tocsr()
+    if pattern is None:
+        from .bars import pair_pattern
+
+        pattern = pair_pattern(hinges, 3 * N, per=4)
+    hess = pattern.matrix(blocks)
     return float(0.5 * np.sum(stiffness * delta**2)), grad.reshape(N, 3), hess

@@ -38,7 +38,7 @@ import scipy.sparse as sp
 
 from ..design.mesh import grid_topology
 from ..errors import InvalidParameterError
-from .bars import bar_energy, compatibility_matrix
+from .bars import bar_energy, compatibility_matrix, pair_pattern
 
 __all__ = ["NodalModel", "Coordinates", "RING_MODES", "DEFAULT_RING_STIFFNESS_RATIO"]
 
@@ -196,16 +196,23 @@ class NodalModel:
         ``reference``: hinge angles ``(H,)`` to follow through a flat fold (the
         branch of each angle closest to it; default the rest angles).
         """
-        energy, grad, hess = bar_energy(X, self.bars, self.rest_length, self.weight, self.c_ref, hessian=hessian)
+        energy, grad, hess = bar_energy(X, self.bars, self.rest_length, self.weight, self.c_ref, hessian=hessian,
+                                        pattern=self._patterns[0] if hessian else None)
         if self.hinge_stiffness > 0:
             from .hinges import hinge_energy
 
             stiffness = self.hinge_stiffness * self.hinge_length / self.c_ref
             he, hg, hh = hinge_energy(X, self.hinges, self.rest_angle, stiffness,
-                                      reference=self.rest_angle if reference is None else reference)
+                                      reference=self.rest_angle if reference is None else reference,
+                                      pattern=self._patterns[1] if hessian else None)
             energy, grad = energy + he, grad + hg
             hess = hess + hh if hessian else None
         return energy, grad, hess
+
+    @cached_property
+    def _patterns(self):
+        """The Hessian's sparsity patterns of the bars and of the hinges (assembled at every Newton step)."""
+        return pair_pattern(self.bars, 3 * self.nodes), pair_pattern(self.hinges, 3 * self.nodes, per=4)
 
     def compatibility(self, X):
         """The bars' compatibility matrix at ``X`` (:func:`~cko.simulation.bars.compatibility_matrix`)."""

@@ -31,13 +31,34 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg
 
 from .. import tolerances as tol
 from ..errors import CkoError
 from .nodal import Coordinates, NodalModel
 
 __all__ = ["EquilibriumPath", "compression", "PathError", "ZeroForceState", "zero_force_states", "barriers"]
+
+
+#: The largest relative motion of a bar's two ends in one step, in units of ``c_1``: 80 steps or so for a
+#: layer folding from ``h1 = 0.6 c_1`` to flat, enough to draw the path and to bracket every sign change of
+#: its force (the load-free states are then solved exactly).
+STEP_FRACTION = 1.0 / 100.0
+
+#: Secant iterations that land a folding layer on flat before it is held there.
+LANDING_TRIES = 8
+
+#: The sparse LU takes a diagonal pivot if it is at least this fraction of its column's largest entry: far
+#: less fill than partial pivoting (threshold 1) on the bordered matrices, and still stable (the residual of
+#: every accepted point is checked against SIMULATION_FORCE_RTOL anyway).
+PIVOT_THRESHOLD = 0.1
+
+#: Chord iterations are skipped after this many failures in a row, and tried again every CHORD_RETRY steps.
+CHORD_PATIENCE, CHORD_RETRY = 2, 16
+
+#: The step grows by this factor after each accepted point, up to the limit of :data:`STEP_FRACTION`.
+STEP_GROWTH = 1.5
 
 
 class PathError(CkoError, RuntimeError):
@@ -98,7 +119,10 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
     model : NodalModel
     rings : {"rigid", "free"}
     ds : float or None
-        Initial arc-length step (default ``c_1 / 200``); it adapts between ``ds / 1e4`` and ``4 ds``.
+        Initial arc-length step (default ``c_1 / 200`` or less, see below).  The step is halved when
+        Newton fails (down to ``ds / 1e4``), grows by :data:`STEP_GROWTH` after a success, and never
+        exceeds the arc length over which the tangent moves the ends of any bar apart by
+        :data:`STEP_FRACTION` ``c_1``: the path resolves each layer's folding, not the rings' common rise.
     max_steps : int
     max_newton : int
         Newton corrections per step before the step is halved.
@@ -115,13 +139,14 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
     t = model.tessellation
     c1 = model.c_ref
     state = _State(model, Coordinates(model, rings, height=True), model.positions(1))
-    ds0 = c1 / 200.0 if ds is None else float(ds)
-    ds, ds_min, ds_max = ds0, ds0 * 1e-4, 4.0 * ds0
-    end = float(np.sum(t.h2))
     tangent = state.first_tangent()
+    ds0 = min(c1 / 200.0, state.step_limit(tangent)) if ds is None else float(ds)
+    ds, ds_min = ds0, ds0 * 1e-4
+    end = float(np.sum(t.h2))
     rows = [state.row()]
     stop = f"{max_steps} steps"
     for _ in range(max_steps):
+        snapshot = state.snapshot()
         while not state.step(tangent, ds, max_newton):
             ds /= 2.0
             if ds < ds_min:
@@ -132,14 +157,15 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
             state.undo()                                      # the last layer reached flat: the path is complete
             stop = "all layers folded"
             break
-        if through:                                           # a layer reached flat: hold it there, solve again
+        if through:                                           # a layer reached flat: land on it, hold it there
+            ds = _land(state, snapshot, tangent, ds, through, max_newton)
             state.add_contact(through)
             if not state.step(tangent, ds, 4 * max_newton, restart=True):
                 raise PathError(f"the continuation could not hold layer(s) {through} flat at height "
                                 f"{rows[-1][0]:.6g}")
         tangent = state.tangent(tangent)
         rows.append(state.row())
-        ds = min(ds * 1.3, ds_max)
+        ds = min(ds * STEP_GROWTH, state.step_limit(tangent))
         folded = len(state.contact) + int(np.sum(t.h2 > 0)) >= t.m
         if folded and rows[-1][0] <= end + tol.SIMULATION_FORCE_RTOL * c1:
             stop = "all layers folded"
@@ -150,6 +176,36 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
     cols = list(zip(*rows))
     return EquilibriumPath(np.array(cols[0]), np.array(cols[1]), np.array(cols[2]), np.array(cols[4]),
                            np.array(cols[5]), np.array(cols[3]), stop, list(cols[6]), list(cols[7]), rings)
+
+
+def _land(state, snapshot, tangent, ds, layers, max_newton):
+    """Redo the step from ``snapshot`` with the arc length at which ``layers`` reach flat (regula falsi on
+    their lowest height, :data:`LANDING_TRIES` at most), so that holding them flat then moves the point
+    by little.  Returns the arc length of the point ``state`` is left at."""
+    def lowest():
+        return float(np.min(state.layer_heights()[layers]))
+
+    limit = tol.SIMULATION_LANDING_RTOL * state.model.c_ref
+    lo, h_lo, hi, h_hi = 0.0, float(np.min(snapshot[3][layers])), ds, lowest()
+    at = ds
+    for _ in range(LANDING_TRIES):
+        if abs(h_hi) <= limit or h_lo <= h_hi:
+            break
+        trial = hi - h_hi * (hi - lo) / (h_hi - h_lo)
+        state.restore(snapshot)
+        if not state.step(tangent, trial, max_newton):
+            break
+        at, h = trial, lowest()
+        if abs(h) <= limit:
+            return at
+        if h < 0.0:
+            hi, h_hi = trial, h
+        else:
+            lo, h_lo = trial, h
+    if at != hi:                                              # back to the through point the search kept
+        state.restore(snapshot)
+        state.step(tangent, hi, max_newton)
+    return hi
 
 
 class _State:
@@ -167,6 +223,10 @@ class _State:
         self.C = np.zeros((0, coords.size))
         self.d = np.zeros(0)
         self.lam = np.zeros(0)
+        self._last = None
+        self._lu = None                                       # LU of the bordered matrix at the current point
+        self._steps, self._chord_failures = 0, 0
+        self.det_sign = 0
 
     def _z(self, ring, j):
         """``(index of z in y, 0)`` of node ``j`` of ``ring``, or ``(None, z)`` on the fixed bottom ring."""
@@ -177,6 +237,13 @@ class _State:
                 return iz, 0.0
         k = int(np.flatnonzero(self.coords._layout[0] == ring * self.model.n + j)[0])
         return 3 * k + 2, 0.0
+
+    def snapshot(self):
+        """What :meth:`restore` needs to come back to this point (and its layer heights, index 3)."""
+        return (self.y, self.y_prev, self.lam, self.layer_heights(), self._lu, self.det_sign)
+
+    def restore(self, snapshot):
+        self.y, self.y_prev, self.lam, _, self._lu, self.det_sign = snapshot
 
     def undo(self):
         """Back to the previous accepted point (its multipliers are those of the current contacts)."""
@@ -198,58 +265,142 @@ class _State:
                 d.append([const])
         self.C, self.d = np.vstack(rows), np.concatenate(d)
         self.lam = np.zeros(len(self.d))
+        self._lu = None
 
-    def evaluate(self, y):
-        e, g, H = self.coords.energy(y, self.base)
-        return e, g, H.toarray()
+    def evaluate(self, y, hessian=True):
+        """``(energy, gradient, sparse Hessian or None)`` at ``y``; the last evaluation is kept (the converged
+        point's serves the tangent and the row)."""
+        if self._last is not None and self._last[0] is y and (self._last[2][2] is not None or not hessian):
+            return self._last[2]
+        out = self.coords.energy(y, self.base, hessian=hessian)
+        self._last = (y, hessian, out)
+        return out
 
-    def _jacobian(self, H, w):
-        nc, free = len(self.d), self.free
-        return np.vstack([np.hstack([H[free, :], self.C.T[free, :]]),
-                          np.hstack([self.C, np.zeros((nc, nc))]),
-                          np.append(w, np.zeros(nc))[None, :]])
+    def _bordered(self, H, w):
+        """The bordered matrix ``[H_(free, :) C_free^T ; C 0 ; w^T 0]`` (sparse CSC) with its unknowns
+        ``(y, lambda)`` ordered ``(y_free, lambda, z_top)``: each equation's own unknown on the diagonal,
+        which the LU prefers as pivot (little fill)."""
+        size, iz, nc = self.coords.size, self.iz, len(self.d)
+        col = self._columns()
+        Hc = H.tocoo()
+        keep = Hc.row != iz
+        ci, cj = np.nonzero(self.C)
+        cv = self.C[ci, cj]
+        up = cj != iz                                         # C^T's rows of the free coordinates
+        rows = [Hc.row[keep] - (Hc.row[keep] > iz), cj[up] - (cj[up] > iz), size - 1 + ci, np.full(size, size - 1 + nc)]
+        cols = [col[Hc.col[keep]], col[size + ci[up]], col[cj], col[np.arange(size)]]
+        vals = [Hc.data[keep], cv[up], cv, w]
+        n = size + nc
+        return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+
+    def _columns(self):
+        """The column of each unknown ``(y, lambda)`` in :meth:`_bordered`."""
+        size, iz, nc = self.coords.size, self.iz, len(self.d)
+        j = np.arange(size)
+        return np.concatenate([np.where(j == iz, size - 1 + nc, j - (j > iz)), size - 1 + np.arange(nc)])
+
+    @staticmethod
+    def _factor(A):
+        """The sparse LU of ``A``, or None where ``A`` is singular."""
+        try:
+            return scipy.sparse.linalg.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=PIVOT_THRESHOLD)
+        except RuntimeError:                                  # "Factor is exactly singular"
+            return None
+
+    def _solve(self, lu, r):
+        """The unknowns ``(y, lambda)`` of :meth:`_bordered`'s system ``A x = r``; None if not finite."""
+        x = lu.solve(r)[self._columns()]
+        return x if np.all(np.isfinite(x)) else None
 
     def first_tangent(self):
         _, _, H = self.evaluate(self.y)
         tangent = np.zeros(self.coords.size)
         tangent[self.iz] = -1.0                               # compress: the top goes down
-        tangent[self.free] = scipy.linalg.solve(H[np.ix_(self.free, self.free)], H[self.free, self.iz])
+        Hff = H[self.free, :][:, self.free].tocsc()
+        tangent[self.free] = scipy.sparse.linalg.spsolve(Hff, H[self.free, :][:, [self.iz]].toarray().ravel())
         return tangent / np.linalg.norm(self.D * tangent)
+
+    def step_limit(self, tangent):
+        """The arc length over which the tangent deforms any bar by :data:`STEP_FRACTION` ``c_1``: the
+        relative motion of its two ends, less the rotation of its first end's ring about the axis (a layer
+        turning with the layers below it is not deforming)."""
+        X = self.coords.positions(self.y, self.base)
+        V = (self.coords.jacobian(self.y) @ tangent).reshape(-1, 3)
+        r2 = np.maximum(X[:, 0] ** 2 + X[:, 1] ** 2, 1e-300)
+        omega = ((X[:, 0] * V[:, 1] - X[:, 1] * V[:, 0]) / r2).reshape(self.model.m + 1, -1).mean(axis=1)
+        p, q = self.model.bars.T
+        d = X[q] - X[p]
+        w = omega[p // self.model.n]
+        rel = V[q] - V[p] - np.stack([-w * d[:, 1], w * d[:, 0], np.zeros_like(w)], axis=1)
+        rate = np.max(np.linalg.norm(rel, axis=1))
+        return STEP_FRACTION * self.model.c_ref / max(rate, 1e-300)
 
     def step(self, tangent, ds, max_newton, restart=False):
         """Newton from the predictor ``y + ds t`` (``restart``: from the current point, same arc length from
-        the previous one) on the bordered system; True and the point moved on success."""
+        the previous one) on the bordered system; True and the point moved on success.
+
+        First chord iterations with the factorised matrix of the current point (from :meth:`tangent`: only
+        gradients are evaluated), then, if they have not converged in ``2 max_newton`` or stop halving the
+        residual, full Newton from the predictor again.  After :data:`CHORD_PATIENCE` failures in a row
+        (stiff rings make the Hessian change too fast along the path) chords are tried only every
+        :data:`CHORD_RETRY` steps.
+        """
+        self._steps += 1
+        if self._lu is not None and not restart and (self._chord_failures < CHORD_PATIENCE
+                                                      or self._steps % CHORD_RETRY == 0):
+            if self._newton(tangent, ds, max_newton, self._lu):
+                self._chord_failures = 0
+                return True
+            self._chord_failures += 1
+        return self._newton(tangent, ds, max_newton, None, restart)
+
+    def _newton(self, tangent, ds, max_newton, lu, restart=False):
         y0 = self.y_prev if restart else self.y
         y = self.y.copy() if restart else self.y + ds * tangent
         lam = self.lam.copy()
         w = self.D * self.D * tangent
         limit = tol.SIMULATION_FORCE_RTOL / self.model.c_ref
-        size = self.coords.size
-        for _ in range(max_newton + 1):
-            _, g, H = self.evaluate(y)
+        size, chord = self.coords.size, lu is not None
+        contact = tol.SIMULATION_CONSTRAINT_RTOL * self.model.c_ref
+        previous = np.inf
+        for _ in range((2 if chord else 1) * max_newton + 1):
+            _, g, H = self.evaluate(y, hessian=not chord)
             force = g + self.C.T @ lam
             r = np.concatenate([force[self.free], self.C @ y - self.d, [w @ (y - y0) - ds]])
+            size_r = np.max(np.abs(r))
+            if chord and size_r > 0.5 * previous:
+                return False                                  # chords converge linearly or not at all
+            previous = size_r
             if np.max(np.abs(force[self.free] / self.D[self.free]), initial=0.0) <= limit \
-                    and np.max(np.abs(r[len(self.free):]), initial=0.0) <= tol.SIMULATION_CONSTRAINT_RTOL * max(ds, self.model.c_ref):
+                    and np.max(np.abs(r[len(self.free):-1]), initial=0.0) <= contact \
+                    and abs(r[-1]) <= tol.SIMULATION_ARCLENGTH_RTOL * ds:
                 if not restart:
                     self.y_prev = self.y
                 self.y, self.lam = y, lam
                 return True
-            try:
-                delta = np.linalg.solve(self._jacobian(H, w), r)
-            except np.linalg.LinAlgError:
-                return False
+            if not chord:
+                lu = self._factor(self._bordered(H, w))
+                if lu is None:
+                    return False
+            delta = self._solve(lu, r)
+            if delta is None or (chord and np.linalg.norm(self.D * delta[:size]) > ds):
+                return False                                  # a chord update longer than the step: diverging
             y, lam = y - delta[:size], lam - delta[size:]
-            if not np.all(np.isfinite(y)):
-                return False
         return False
 
     def tangent(self, previous):
-        """The unit tangent at the current point, oriented along ``previous``."""
+        """The unit tangent at the current point, oriented along ``previous``; keeps the factorised bordered
+        matrix for the next step's chord iterations and the sign of its determinant (a change of sign
+        between two points is a branch point between them)."""
         _, _, H = self.evaluate(self.y)
         rhs = np.zeros(len(self.free) + len(self.d) + 1)
         rhs[-1] = 1.0
-        sol = np.linalg.solve(self._jacobian(H, self.D * self.D * previous), rhs)[:self.coords.size]
+        lu = self._factor(self._bordered(H, self.D * self.D * previous))
+        sol = None if lu is None else self._solve(lu, rhs)
+        if sol is None:
+            raise PathError("the path's tangent is undefined (singular bordered matrix): a branch point")
+        self._lu, self.det_sign = lu, _det_sign(lu)
+        sol = sol[:self.coords.size]
         return sol / np.linalg.norm(self.D * sol)
 
     def load_free(self, y, max_newton):
@@ -265,7 +416,7 @@ class _State:
             r = np.concatenate([force, self.C @ y - self.d])
             if residual <= 1e-3 * limit and np.max(np.abs(r[size:]), initial=0.0) <= tol.SIMULATION_CONSTRAINT_RTOL * self.model.c_ref:
                 break
-            J = np.vstack([np.hstack([H, self.C.T]), np.hstack([self.C, np.zeros((nc, nc))])])
+            J = np.vstack([np.hstack([H.toarray(), self.C.T]), np.hstack([self.C, np.zeros((nc, nc))])])
             delta = np.linalg.lstsq(J, r, rcond=None)[0]
             y, lam = y - delta[:size], lam - delta[size:]
         return y, residual
@@ -275,13 +426,32 @@ class _State:
 
     def row(self):
         """``(height, F/EA, energy, residual, layer heights, layer twists)`` of the current point."""
-        e, g, _ = self.coords.energy(self.y, self.base, hessian=False)
+        e, g, _ = self.evaluate(self.y)
         X = self.coords.positions(self.y, self.base)
         h, twist = _layers(self.model, X)
         force = g + self.C.T @ self.lam
         residual = float(np.max(np.abs(force[self.free] / self.D[self.free]), initial=0.0))
         return (float(X[-1, 2] - X[0, 2]), float(self.model.c_ref * force[self.iz]), float(e), residual, h, twist,
                 self.y.copy(), tuple(self.contact))
+
+
+def _permutation_sign(p):
+    """``+1`` or ``-1``: the parity of permutation ``p`` (its cycles)."""
+    p = np.asarray(p)
+    seen = np.zeros(len(p), bool)
+    sign = 1
+    for i in range(len(p)):
+        if not seen[i]:
+            j, length = i, 0
+            while not seen[j]:
+                seen[j], j, length = True, p[j], length + 1
+            sign *= -1 if length % 2 == 0 else 1
+    return sign
+
+
+def _det_sign(lu):
+    """The sign of the determinant of the matrix ``lu`` factorises (``P_r A P_c = L U``, ``L`` unit lower)."""
+    return _permutation_sign(lu.perm_r) * _permutation_sign(lu.perm_c) * int(np.prod(np.sign(lu.U.diagonal())))
 
 
 @dataclass(frozen=True)
@@ -316,21 +486,25 @@ def zero_force_states(model: NodalModel, path: EquilibriumPath, *, max_newton=30
     coords = Coordinates(model, path.rings, height=True)
     base = model.positions(1)
     out = []
-    for i in np.flatnonzero(np.sign(F[1:]) * np.sign(F[:-1]) < 0):
-        if i == 0:
+    signed = np.flatnonzero(np.abs(F) > tol.SIMULATION_FORCE_RTOL * model.c_ref)   # the rest is round-off
+    for a, b in zip(signed[:-1], signed[1:]):
+        if np.sign(F[a]) == np.sign(F[b]):
             continue
-        f = F[i] / (F[i] - F[i + 1])
-        y = (1 - f) * path.coordinates[i] + f * path.coordinates[i + 1]
+        if b == a + 1:                                        # between two points: interpolate
+            f = F[a] / (F[a] - F[b])
+            y, i = (1 - f) * path.coordinates[a] + f * path.coordinates[b], b
+        else:                                                 # points at zero force between: the nearest one
+            i = a + 1 + int(np.argmin(np.abs(F[a + 1:b])))
+            y = path.coordinates[i]
         state = _State(model, coords, base)
-        if path.contact[i + 1]:
-            state.add_contact(path.contact[i + 1])
+        if path.contact[i]:
+            state.add_contact(path.contact[i])
         y, residual = state.load_free(y, max_newton)
         X = coords.positions(y, base)
         h = _layers(model, X)[0]
         e = coords.energy(y, base, hessian=False)[0]
-        kind = "stable" if F[i] > 0 else "saddle"
-        out.append(ZeroForceState(kind, float(X[-1, 2] - X[0, 2]), float(e), h, path.contact[i + 1], int(i),
-                                  residual))
+        kind = "stable" if F[a] > 0 else "saddle"
+        out.append(ZeroForceState(kind, float(X[-1, 2] - X[0, 2]), float(e), h, path.contact[i], int(a), residual))
     return out
 
 
