@@ -170,6 +170,8 @@ TOLERANCES = {
                                            "step (the condition only places points along the path)"),
     "SIMULATION_LANDING_RTOL": Tolerance(1e-6, RELATIVE, None, "a layer folding flat on the path is close enough "
                                          "to flat to be held there, of c_1"),
+    "SIMULATION_MIRROR_RTOL": Tolerance(1e-8, RELATIVE, None, "two branches leaving a branch point have equal "
+                                        "energies (mirror images), of the energy"),
     "SIMULATION_FORCE_RTOL": Tolerance(1e-8, RELATIVE, None, "a state of the nodal model is an equilibrium (its "
                                        "largest residual force F/EA), of the crease stiffness times c_1, 1/c_1"),
     # ---------------------------------------------------------------- the range of lengths
@@ -591,3 +593,8 @@ SIMULATION_ARCLENGTH_RTOL = TOLERANCES["SIMULATION_ARCLENGTH_RTOL"].value
 #: this fraction of ``c_1`` of zero height before contact holds it there: the
 #: correction that then pulls it exactly flat is that small, so it converges.
 SIMULATION_LANDING_RTOL = TOLERANCES["SIMULATION_LANDING_RTOL"].value
+
+#: The two branches leaving a branch point are mirror images (identical
+#: layers exchanged) when their first points' energies agree to this fraction:
+#: they are then ordered by which layer folds first, not by energy.
+SIMULATION_MIRROR_RTOL = TOLERANCES["SIMULATION_MIRROR_RTOL"].value

@@ -26,11 +26,13 @@ def test_the_record_has_every_field_and_the_rigid_model_is_the_design():
     t = cko.solve(SPEC).tessellation
     s = simulate(t, rings="rigid", robustness=False).to_dict()
     assert set(s) >= {"rings", "hinge_stiffness", "ring_stiffness_ratio", "states", "path", "collapse_order",
-                      "barriers_full", "barriers_reduced", "path_peaks", "robust_up_to_k", "seconds"}
+                      "barriers_full", "barriers_reduced", "path_peaks", "max_path_deviation_reduced", "robust_up_to_k",
+                      "seconds", "bifurcations", "notes"}
     assert len(s["states"]) == t.m + 1 and s["collapse_order"] == [0, 1]
     np.testing.assert_allclose(s["barriers_full"], t.barrier, rtol=1e-8)
     np.testing.assert_allclose(s["barriers_reduced"], t.barrier, rtol=0)
-    np.testing.assert_allclose(s["path_peaks"], t.barrier, rtol=1e-2)        # sampled peaks of the path
+    np.testing.assert_allclose(s["path_peaks"], t.barrier, rtol=1e-8)        # no snap-back: the saddles
+    assert s["max_path_deviation_reduced"] <= 1e-9
     path = s["path"]
     assert len(path["force"]) == len(path["energy"]) == len(path["layer_energy"]) == len(path["displacement"])
     assert max(path["residual"]) <= 1e-8 / t.c[0] and path["stop"] == "all layers folded"
@@ -67,21 +69,6 @@ def test_bad_options_are_refused_in_one_line(designed, args, needle):
 
 def test_a_directory_without_a_design_is_refused(tmp_path):
     assert_refused(run_cko("simulate", tmp_path), 2, "design.json")
-
-
-@pytest.mark.slow
-def test_identical_layers_collapsing_together_get_no_barrier():
-    """The hyperboloid of figure 8a is symmetric: its mirror layers snap together on the symmetric branch."""
-    from cko.pipeline.catalog import load_catalogs
-
-    t = cko.solve(load_catalogs(["config/catalogs/paper.yaml"])["fig8a-hyperboloid"]).tessellation
-    s = simulate(t, rings="rigid", robustness=False)
-    assert s.notes and all("collapse together" in n for n in s.notes)
-    pairs = [sorted(map(int, n.split("[")[1].split("]")[0].split(", "))) for n in s.notes]
-    assert all(a + b == t.m - 1 for a, b in pairs)                       # mirror layers: i and m - 1 - i
-    for a, b in pairs:
-        assert s.barriers_full[a] is None and s.barriers_full[b] is None
-        assert t.barrier[a] == pytest.approx(t.barrier[b], rel=1e-9)
 
 
 def test_the_batch_entry_records_every_outcome(tmp_path):

@@ -54,6 +54,9 @@ LANDING_TRIES = 8
 #: every accepted point is checked against SIMULATION_FORCE_RTOL anyway).
 PIVOT_THRESHOLD = 0.1
 
+#: Inverse iterations for the bifurcating direction at a branch point.
+NULL_ITERATIONS = 4
+
 #: Chord iterations are skipped after this many failures in a row, and tried again every CHORD_RETRY steps.
 CHORD_PATIENCE, CHORD_RETRY = 2, 16
 
@@ -84,6 +87,11 @@ class EquilibriumPath:
     contact : list of tuple
         The layers held flat at each point.
     rings : str
+    bifurcations : list of dict
+        The branch points passed and the branch followed (:func:`_switch_branch`).
+    limit_points : list of dict
+        The limit points of the top height (:func:`_limit_point`): ``{"index", "height", "energy",
+        "force", "tangent_z"}``, ``index`` the path point after it.
     """
 
     height: np.ndarray
@@ -96,6 +104,8 @@ class EquilibriumPath:
     coordinates: list
     contact: list
     rings: str
+    bifurcations: list = ()
+    limit_points: list = ()
 
 
 def _layers(model, X):
@@ -106,7 +116,8 @@ def _layers(model, X):
     return np.diff(z), np.diff(twist)
 
 
-def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max_newton=8):
+def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max_newton=8, branches=True,
+                limits=True):
     """Follow the equilibrium path of ``model`` from all layers deployed to all folded.
 
     A layer whose height reaches zero (folded flat) is held flat from then on
@@ -126,6 +137,14 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
     max_steps : int
     max_newton : int
         Newton corrections per step before the step is halved.
+    branches : bool
+        At a branch point (the sign of the bordered matrix's determinant changes between two points with
+        the same contacts: a simple bifurcation, not a limit point), leave for the bifurcating branch of
+        lowest energy (:func:`_switch_branch`); False stays on the branch the path is on (e.g. mirror layers
+        collapsing together on the symmetric branch).
+    limits : bool
+        Locate every limit point of the top height (where the path snaps back: ``dH/ds`` changes sign) by a
+        secant on the step (:func:`_limit_point`), for the energy peaks along the path.
 
     Returns
     -------
@@ -145,6 +164,7 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
     end = float(np.sum(t.h2))
     rows = [state.row()]
     stop = f"{max_steps} steps"
+    sign, contact, bifurcations, limit_points = 0, (), [], []
     for _ in range(max_steps):
         snapshot = state.snapshot()
         while not state.step(tangent, ds, max_newton):
@@ -163,8 +183,18 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
             if not state.step(tangent, ds, 4 * max_newton, restart=True):
                 raise PathError(f"the continuation could not hold layer(s) {through} flat at height "
                                 f"{rows[-1][0]:.6g}")
+        before = tangent
         tangent = state.tangent(tangent)
+        if limits and not through and tangent[state.iz] * before[state.iz] < 0.0 and contact == tuple(state.contact):
+            limit_points.append(dict(_limit_point(state, snapshot, before, ds, max_newton), index=len(rows)))
         rows.append(state.row())
+        if branches and sign and state.det_sign != sign and contact == tuple(state.contact) and not through:
+            switched = _switch_branch(state, tangent, ds, max_newton)    # a branch point since the last point
+            if switched is not None:
+                tangent, record = switched
+                bifurcations.append(record)
+                rows.append(state.row())
+        sign, contact = state.det_sign, tuple(state.contact)
         ds = min(ds * STEP_GROWTH, state.step_limit(tangent))
         folded = len(state.contact) + int(np.sum(t.h2 > 0)) >= t.m
         if folded and rows[-1][0] <= end + tol.SIMULATION_FORCE_RTOL * c1:
@@ -175,7 +205,100 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
             break
     cols = list(zip(*rows))
     return EquilibriumPath(np.array(cols[0]), np.array(cols[1]), np.array(cols[2]), np.array(cols[4]),
-                           np.array(cols[5]), np.array(cols[3]), stop, list(cols[6]), list(cols[7]), rings)
+                           np.array(cols[5]), np.array(cols[3]), stop, list(cols[6]), list(cols[7]), rings,
+                           bifurcations, limit_points)
+
+
+def _switch_branch(state, tangent, ds, max_newton):
+    """Leave the current branch at the branch point just passed for the bifurcating branch of lowest energy.
+
+    The bifurcating direction is the null vector of the bordered matrix at the current point (inverse
+    iteration on its LU: near a simple branch point it is nearly singular), made orthogonal to the
+    tangent.  One corrected step along each of its two senses (pseudo-arclength along that direction);
+    the one of lower energy is followed; two of equal energy (:data:`cko.tolerances.SIMULATION_MIRROR_RTOL`,
+    mirror images, e.g. identical layers) are ordered by which layer folds first, the lowest index.
+
+    Returns
+    -------
+    (tangent, record) or None
+        The new branch's tangent and ``{"height", "layers", "first", "energies"}``: the top height at the
+        branch point, the layers whose heights part there, the one that folds first on the branch
+        followed, the energies of the two trial points.  None if neither sense converged.
+    """
+    size, D = state.coords.size, state.D
+    v = np.random.default_rng(0).standard_normal(state._lu.shape[0])
+    for _ in range(NULL_ITERATIONS):
+        v = state._solve(state._lu, v)
+        if v is None:
+            return None
+        v /= np.linalg.norm(v)
+    phi = v[:size] - ((D * v[:size]) @ (D * tangent)) * tangent
+    phi /= np.linalg.norm(D * phi)
+    start = state.snapshot()
+    trials = []
+    for sense in (1.0, -1.0):
+        state.restore(start)
+        if state._newton(sense * phi, ds, 2 * max_newton, None):
+            energy = state.evaluate(state.y, hessian=False)[0]
+            trials.append((energy, sense, state.snapshot(), state.layer_heights() - start[3]))
+    state.restore(start)
+    if not trials:
+        return None
+    energies = [e for e, *_ in trials]
+    if len(trials) == 2 and abs(energies[0] - energies[1]) <= tol.SIMULATION_MIRROR_RTOL * max(map(abs, energies)):
+        def first_down(trial):                                # the lowest layer that parts, going down first
+            dh = trial[3]
+            parting = np.flatnonzero(np.abs(dh) > 0.5 * np.max(np.abs(dh)))
+            return (0 if dh[parting[0]] < 0 else 1) if len(parting) else 0
+        chosen = min(trials, key=first_down)
+    else:
+        chosen = min(trials, key=lambda trial: trial[0])
+    state.restore(chosen[2])
+    dh = chosen[3]
+    parting = [int(i) for i in np.flatnonzero(np.abs(dh) > 0.5 * np.max(np.abs(dh)))]
+    X = state.coords.positions(start[0], state.base)
+    record = {"height": float(X[-1, 2] - X[0, 2]), "layers": parting,
+              "first": int(parting[int(np.argmin(dh[parting]))]) if parting else None, "energies": energies}
+    tangent = state.tangent(chosen[1] * phi)
+    return state.tangent(tangent), record                    # the determinant's sign along the new tangent
+
+
+def _limit_point(state, snapshot, tangent, ds, max_newton):
+    """The limit point of the top height between ``snapshot`` and the current point (``dH/ds = 0``), by
+    regula falsi on the step's arc length (:data:`LANDING_TRIES` at most); the state is left at the current
+    point.  The energy is stationary along the path there, so it is accurate to second order in the
+    location.  Returns ``{"height", "energy", "force", "tangent_z"}`` (``tangent_z``: how close to zero
+    the secant brought ``dH/ds``)."""
+    iz = state.iz
+    end = state.snapshot()
+    lo, f_lo, hi, f_hi = 0.0, tangent[iz], ds, _tangent_z(state, tangent)
+    best = (abs(f_hi), end)
+    for _ in range(LANDING_TRIES):
+        trial = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        state.restore(snapshot)
+        if not state.step(tangent, trial, max_newton):
+            break
+        f = _tangent_z(state, tangent)
+        if abs(f) < best[0]:
+            best = (abs(f), state.snapshot())
+        if abs(f) <= tol.SIMULATION_ARCLENGTH_RTOL:
+            break
+        if f * f_lo > 0:
+            lo, f_lo = trial, f
+        else:
+            hi, f_hi = trial, f
+    state.restore(best[1])
+    e, g, _ = state.evaluate(state.y, hessian=False)
+    X = state.coords.positions(state.y, state.base)
+    point = {"height": float(X[-1, 2] - X[0, 2]), "energy": float(e),
+             "force": float(state.model.c_ref * (g + state.C.T @ state.lam)[iz]), "tangent_z": float(best[0])}
+    state.restore(end)
+    return point
+
+
+def _tangent_z(state, previous):
+    """The top height's component of the unit tangent at the current point."""
+    return float(state.tangent(previous)[state.iz])
 
 
 def _land(state, snapshot, tangent, ds, layers, max_newton):
@@ -475,7 +598,12 @@ def zero_force_states(model: NodalModel, path: EquilibriumPath, *, max_newton=30
 
     Newton on the load-free equilibrium (every gradient component, the top
     height's included, plus the contacts of the bracketing point) from the
-    linear interpolation between the two path points.
+    linear interpolation between the two path points.  Forces within
+    round-off (:data:`cko.tolerances.SIMULATION_FORCE_RTOL` ``c_1``) have no
+    sign.  A stable state with a layer not yet held flat but within
+    :data:`STEP_FRACTION` ``c_1`` of flat is solved again with that layer
+    held flat: a folded-flat layer's force vanishes to high order as it
+    reaches flat, so the round-off of the force puts its zero a little above.
 
     Returns
     -------
@@ -496,15 +624,22 @@ def zero_force_states(model: NodalModel, path: EquilibriumPath, *, max_newton=30
         else:                                                 # points at zero force between: the nearest one
             i = a + 1 + int(np.argmin(np.abs(F[a + 1:b])))
             y = path.coordinates[i]
+        kind = "stable" if F[a] > 0 else "saddle"
         state = _State(model, coords, base)
         if path.contact[i]:
             state.add_contact(path.contact[i])
         y, residual = state.load_free(y, max_newton)
         X = coords.positions(y, base)
         h = _layers(model, X)[0]
+        near = [int(k) for k in np.flatnonzero(h < STEP_FRACTION * model.c_ref) if k not in state.contact]
+        if kind == "stable" and near:                         # a folded-flat layer's force vanishes to high
+            state.add_contact(near)                           # order at flat: the state is the flat one
+            y, residual = state.load_free(y, max_newton)
+            X = coords.positions(y, base)
+            h = _layers(model, X)[0]
         e = coords.energy(y, base, hessian=False)[0]
-        kind = "stable" if F[a] > 0 else "saddle"
-        out.append(ZeroForceState(kind, float(X[-1, 2] - X[0, 2]), float(e), h, path.contact[i], int(a), residual))
+        out.append(ZeroForceState(kind, float(X[-1, 2] - X[0, 2]), float(e), h, tuple(state.contact), int(a),
+                                  residual))
     return out
 
 

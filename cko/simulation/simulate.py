@@ -18,12 +18,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .nodal import DEFAULT_RING_STIFFNESS_RATIO, RING_MODES, NodalModel
+from .. import tolerances as tol
+from .nodal import DEFAULT_RING_STIFFNESS_RATIO, RING_MODES, Coordinates, NodalModel
 from .path import barriers, compression, zero_force_states
 from .robustness import hinge_robustness, relaxed_stability
 from .stability import designed_states, state_stability
 
-__all__ = ["Simulation", "simulate"]
+__all__ = ["Simulation", "simulate", "max_path_deviation_reduced"]
 
 
 @dataclass
@@ -50,6 +51,9 @@ class Simulation:
         Per layer, bottom first: the full model's mountain-pass barrier on the path, the designed one.
     path_peaks : list of float
         The energy's local maxima along the path, in path order.
+    max_path_deviation_reduced : float
+        :func:`max_path_deviation_reduced`: how far the path's energy departs from the reduced model's at
+        the same layer heights, as a fraction of the largest designed barrier.
     robust_up_to_k : float or None
         The largest hinge stiffness at which every designed state is still stable (None: not computed
         or not even the smallest tested).
@@ -57,8 +61,10 @@ class Simulation:
     robustness : dict
         The sweep (:class:`~cko.simulation.robustness.Robustness`).
     notes : list of str
-        What the numbers do not say: layers that collapse together (no branch switching yet), layers
-        that did not snap.
+        What the numbers do not say: the branch points passed and the branch followed, layers that
+        collapse together, layers that did not snap.
+    bifurcations : list of dict
+        The branch points of the path (:attr:`cko.simulation.path.EquilibriumPath.bifurcations`).
 
     Besides the record, ``positions`` holds the node positions ``(N, 3)`` of every path point (for
     :func:`cko.pipeline.simulation_files.animate_compression`; not in ``to_dict()``).
@@ -74,10 +80,12 @@ class Simulation:
     barriers_full: list
     barriers_reduced: list
     path_peaks: list
+    max_path_deviation_reduced: float
     robust_up_to_k: float | None
     seconds: float
     robustness: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    bifurcations: list = field(default_factory=list)
 
     def to_dict(self):
         return asdict(self)
@@ -131,8 +139,61 @@ def _collapse_order(t, states):
     return groups
 
 
+def _bifurcation_note(b):
+    layers, first = b["layers"], b["first"]
+    energies = b["energies"]
+    other = "its other branch did not converge" if len(energies) < 2 else (
+        "its other branch (the mirror image) has the same energy" if abs(energies[0] - energies[1]) <=
+        tol.SIMULATION_MIRROR_RTOL * max(map(abs, energies)) else
+        f"its other branch's energy is higher ({max(energies):.6g} against {min(energies):.6g})")
+    return (f"at top height {b['height']:.6g} the path reaches a branch point where layers {layers} part (equal "
+            f"force peaks, e.g. mirror layers); it follows the branch of lowest energy, on which layer {first} "
+            f"folds first; {other}")
+
+
+def _path_peaks(path, zero):
+    """The energy's local maxima along the path, each located exactly: along the path ``dU/ds = F dH/ds``,
+    so a maximum is a load-free saddle (the force changes sign: its energy from :func:`zero_force_states`)
+    or a limit point of the height where the path snaps back (``path.limit_points``).  In path order."""
+    E = path.energy
+    at = {s.index: s.energy for s in zero if s.kind == "saddle"}
+    at.update({p["index"] - 1: p["energy"] for p in path.limit_points})
+    peaks = []
+    for i in range(1, len(E) - 1):
+        if E[i] > E[i - 1] and E[i] >= E[i + 1]:
+            near = [at[j] for j in (i, i - 1) if j in at]
+            peaks.append(float(near[0]) if near else float(E[i]))
+    return peaks
+
+
+def max_path_deviation_reduced(t, path):
+    """How far the path departs from the reduced model: ``max |U_path - U_reduced(h)| / max(barrier)``.
+
+    ``U_reduced(h) = sum_i (c_i / c_1) min_phi Ubar_i(h_i, phi)`` is the reduced model's energy at the
+    path point's layer heights ``h_i`` (each layer twisting freely, :func:`cko.design.compression.
+    reduced_energy`, the paper's (2.6) on the tension path); ``U_path`` the nodal model's energy there.
+    Rigid rings and no hinges make them equal to round-off; free rings give way (lower), hinge springs
+    add their energy.  Dimensionless: a fraction of the largest designed barrier.
+
+    Parameters
+    ----------
+    t : Tessellation
+    path : cko.simulation.path.EquilibriumPath
+
+    Returns
+    -------
+    float
+    """
+    from ..design.compression import reduced_energy
+
+    h = np.clip(path.layer_heights.T, 0.0, None)                              # (m, k)
+    E, _ = reduced_energy(t.units, h)
+    reduced = np.sum(E * (t.c / t.c[0])[:, None], axis=0)
+    return float(np.max(np.abs(path.energy - reduced)) / np.max(t.barrier))
+
+
 def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAULT_RING_STIFFNESS_RATIO,
-             robustness=True):
+             robustness=True, branches=True):
     """Simulate tessellation ``t`` in the nodal bar-and-hinge model.
 
     Parameters
@@ -144,6 +205,8 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
     ring_stiffness_ratio : float
     robustness : bool
         Also sweep the hinge stiffness (:func:`~cko.simulation.robustness.hinge_robustness`).
+    branches : bool
+        Leave the path at branch points for the branch of lowest energy (:func:`~cko.simulation.path.compression`).
 
     Returns
     -------
@@ -176,35 +239,33 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
         full = relaxed_stability(model, s, rings=rings)[1] if hinge_stiffness > 0 else \
             state_stability(model, s, rings=rings)
         records.append(_state_record(reduced, full))
-    path = compression(model, rings=rings)
+    path = compression(model, rings=rings, branches=branches)
     zero = zero_force_states(model, path)
     groups = _collapse_order(t, zero)
     order = [i for g in groups for i in g]
-    full_barriers, notes = [None] * t.m, []
+    full_barriers, notes = [None] * t.m, [_bifurcation_note(b) for b in path.bifurcations]
     for group, b in zip(groups, barriers(zero)):
         if len(group) == 1:
             full_barriers[group[0]] = float(b)
         else:
-            notes.append(f"layers {sorted(group)} collapse together on the path (equal force peaks, e.g. mirror "
-                         f"layers: a bifurcation this path does not leave): their saddle's energy {b:.6g} is not one "
-                         "layer's barrier, so their barriers_full are null")
+            notes.append(f"layers {sorted(group)} collapse together on the path (force peaks equal or nearly: a "
+                         "branch point this path did not leave): their saddle's energy "
+                         f"{b:.6g} is not one layer's barrier, so their barriers_full are null")
     missing = [i for i in range(t.m) if i not in order]
     if missing:
         notes.append(f"layers {missing} did not snap on the path: their barriers_full are null")
-    E = path.energy
-    peaks = [float(E[i]) for i in range(1, len(E) - 1) if E[i] > E[i - 1] and E[i] >= E[i + 1]]
-    from .nodal import Coordinates
-
+    peaks = _path_peaks(path, zero)
     coords = Coordinates(model, rings, height=True)
+    deviation = max_path_deviation_reduced(t, path)
     path_record = {"displacement": (path.height[0] - path.height).tolist(), "height": path.height.tolist(),
                    "force": path.force.tolist(), "energy": path.energy.tolist(),
                    "layer_energy": _layer_energy(model, coords, path), "layer_heights": path.layer_heights.tolist(),
                    "residual": path.residual.tolist(), "stop": path.stop}
     sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio, states=states) if robustness else None
     sim = Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
-                     designed_order, full_barriers, [float(b) for b in t.barrier], peaks,
+                     designed_order, full_barriers, [float(b) for b in t.barrier], peaks, deviation,
                      None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
-                     {} if sweep is None else sweep.to_dict(), notes)
+                     {} if sweep is None else sweep.to_dict(), notes, list(path.bifurcations))
     base = model.positions(1)
     sim.positions = [coords.positions(y, base) for y in path.coordinates]      # not in the record: for pictures
     return sim
