@@ -49,6 +49,14 @@ def test_cko_simulate_writes_the_record_and_the_plot(designed):
     assert sim["rings"] == "free" and sim["hinge_stiffness"] == 0.0
     np.testing.assert_allclose(sim["barriers_full"], sim["barriers_reduced"], rtol=1e-3)
     assert all(s["stable_full"] for s in sim["states"]) and sim["robust_up_to_k"] > 0
+    # the sweep: at a tenth of the largest K every designed state still has a height near its own, the
+    # barriers rise with K (the springs add energy) and near-rigid rings give back the designed barriers
+    k_rows = [r for r in sim["sweep"] if r["parameter"] == "hinge_stiffness"]
+    ratio_rows = {r["value"]: r for r in sim["sweep"] if r["parameter"] == "ring_stiffness_ratio"}
+    assert [r["value"] for r in k_rows] == pytest.approx([sim["robust_up_to_k"] * f for f in (0.1, 1 / 3, 1)])
+    assert all(b > r for b, r in zip(k_rows[-1]["barriers"], sim["barriers_reduced"]))
+    np.testing.assert_allclose(ratio_rows[1e4]["barriers"], sim["barriers_reduced"], rtol=1e-4)
+    assert "sweep ring_stiffness_ratio = 10:" in r.stdout
     assert (designed / "compression.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     from PIL import Image
 
@@ -62,7 +70,9 @@ def test_cko_simulate_writes_the_record_and_the_plot(designed):
 @pytest.mark.parametrize("args, needle", [(["--rings", "loose"], "invalid choice"),
                                           (["--hinge-stiffness", "nan"], "hinge-stiffness"),
                                           (["--hinge-stiffness", "-1"], "'hinge_stiffness'"),
-                                          (["--ring-stiffness-ratio", "0"], "'ring_stiffness_ratio'")])
+                                          (["--ring-stiffness-ratio", "0"], "'ring_stiffness_ratio'"),
+                                          (["--steps", "0"], "steps = 0"), (["--steps", "1e9"], "steps"),
+                                          (["--steps", "x" * 500], "not a whole number")])
 def test_bad_options_are_refused_in_one_line(designed, args, needle):
     assert_refused(run_cko("simulate", designed, *args, "--no-robustness"), 2, needle)
 

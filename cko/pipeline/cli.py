@@ -80,6 +80,21 @@ def _finite_number(name):
     return parse
 
 
+#: ``cko simulate --steps``: at most this many continuation steps (a bound on time and memory).
+MAX_PATH_STEPS = 100_000
+
+
+def _steps(text):
+    """``--steps N``: a whole number of continuation steps, 1 to :data:`MAX_PATH_STEPS`."""
+    try:
+        n = int(text.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"steps = {text.strip()[:40]!r} is not a whole number") from None
+    if not 1 <= n <= MAX_PATH_STEPS:
+        raise argparse.ArgumentTypeError(f"steps = {n} is outside 1 .. {MAX_PATH_STEPS}")
+    return n
+
+
 def _format_state(i, s):
     return f"  {i}  {s.kind:<12} h = {s.h:<12.6g} phi = {s.phi:<10.6g} energy = {s.energy:.6g}"
 
@@ -181,7 +196,7 @@ def _cmd_simulate(args, out):
     try:
         sim = simulate_directory(args.dir, rings=args.rings, hinge_stiffness=args.hinge_stiffness,
                                  ring_stiffness_ratio=args.ring_stiffness_ratio,
-                                 robustness=not args.no_robustness)
+                                 robustness=not args.no_robustness, max_steps=args.steps)
     except PathError as exc:
         sys.stderr.write(f"cko simulate: no equilibrium path: {_one_line(exc)}\n")
         return EXIT_NO_PATH
@@ -195,12 +210,18 @@ def _cmd_simulate(args, out):
     print("barriers full / designed: " + "; ".join(
         f"{b if b is None else f'{b:.6g}'} / {r:.6g}" for b, r in zip(sim.barriers_full, sim.barriers_reduced)),
         file=out)
+    print(f"path: {len(sim.path['height'])} points, {sim.path['stop']}; energy departs from the reduced model's by "
+          f"at most {sim.max_path_deviation_reduced:.3g} of the largest barrier", file=out)
     for note in sim.notes:
         print(f"note: {note}", file=out)
     if not args.no_robustness:
         k = sim.robust_up_to_k
         print(f"bistable up to K = {k:.3g}" if k is not None else "not bistable even at the smallest K tested",
               file=out)
+        for row in sim.sweep:
+            fmt = lambda xs: ", ".join("-" if x is None else f"{x:.4g}" for x in xs)      # noqa: E731
+            print(f"sweep {row['parameter']} = {row['value']:.3g}: stable heights {fmt(row['stable_heights'])}; "
+                  f"barriers {fmt(row['barriers'])}", file=out)
     for name in (SIMULATION_FILE, PLOT_FILE, GIF_FILE):
         print(os.path.join(args.dir, name), file=out)
     return EXIT_OK
@@ -266,7 +287,10 @@ def build_parser():
                     help="K = k / EA of every fold line (default 0, the paper's truss model)")
     sm.add_argument("--ring-stiffness-ratio", type=_finite_number("ring-stiffness-ratio"), default=None,
                     help="axial stiffness of a ring edge over a crease's (default 1000)")
-    sm.add_argument("--no-robustness", action="store_true", help="skip the hinge-stiffness sweep")
+    sm.add_argument("--steps", type=_steps, default=5000,
+                    help="largest number of continuation steps of the compression path (default 5000)")
+    sm.add_argument("--no-robustness", action="store_true",
+                    help="skip the largest-K search and the sweeps of K and of the ring stiffness ratio")
     sm.set_defaults(run=_cmd_simulate)
     bn = sub.add_parser("bench", help="speed against error of every solver, unit analysis, surface fit, "
                         "fabrication and a profile: DIR/REPORT.md + DIR/bench.json")

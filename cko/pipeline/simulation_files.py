@@ -98,7 +98,9 @@ def plot_compression(sim, t, path):
     # does not follow: a flat layer carries the force in contact, which it has not)
     keep = np.asarray(ref.sequential)[ref.stage]
     ref_d, ref_e, ref_f = (np.where(keep, x, np.nan) for x in (d0 - ref.height, ref.energy, ref.force))
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    rows = 2 if sim.sweep else 1
+    fig, grid = plt.subplots(rows, 3, figsize=(13, 4 * rows), squeeze=False)
+    axes = grid[0]
     axes[0].plot(p["displacement"], p["energy"], color="tab:blue", label=f"nodal ({sim.rings} rings)")
     axes[0].plot(ref_d, ref_e, ls="--", color="0.4", label="reduced model (sequential stages)")
     axes[0].set_ylabel("energy U / (EA c_1)")
@@ -114,6 +116,8 @@ def plot_compression(sim, t, path):
         ax.set_xlabel("displacement of the top (design length units)")
         ax.legend(fontsize=7)
         ax.tick_params(labelsize=7)
+    if sim.sweep:
+        _plot_sweep(sim, t, grid[1])
     fig.suptitle(f"compression: collapse order {[i + 1 for i in sim.collapse_order]} (layers from the bottom), "
                  f"K = {sim.hinge_stiffness:g}", fontsize=9)
     fig.tight_layout()
@@ -121,8 +125,43 @@ def plot_compression(sim, t, path):
     plt.close(fig)
 
 
+def _plot_sweep(sim, t, axes):
+    """The bottom row of ``compression.png``: barriers and stable heights against ``K`` and the ring ratio."""
+    import numpy as np
+
+    def series(parameter, key):
+        rows = [r for r in sim.sweep if r["parameter"] == parameter]
+        x = np.array([r["value"] for r in rows])
+        y = np.array([[np.nan if v is None else v for v in r[key]] for r in rows], float)
+        return x, y
+
+    for ax, parameter, label in ((axes[0], "hinge_stiffness", "hinge stiffness K = k / EA"),
+                                 (axes[1], "ring_stiffness_ratio", "ring stiffness ratio (ring edge / crease)")):
+        x, y = series(parameter, "barriers")
+        if len(x):
+            for i in range(y.shape[1]):
+                ax.plot(x, y[:, i] / t.barrier[i], marker="o", label=f"layer {i + 1}")
+        ax.axhline(1.0, color="0.6", lw=0.6, ls="--")
+        ax.set_xscale("log")
+        ax.set_xlabel(label)
+        ax.set_ylabel("barrier, full model / designed")
+        ax.set_title("no free rings: no ratio to sweep" if not len(x) else "", fontsize=8)
+    x, y = series("hinge_stiffness", "stable_heights")
+    for j in range(y.shape[1]):
+        axes[2].plot(x, y[:, j], marker="o", label="deployed" if j == 0 else f"{j} folded")
+    axes[2].set_xscale("log")
+    axes[2].set_xlabel("hinge stiffness K = k / EA")
+    axes[2].set_ylabel("height the designed state relaxes to (design units)")
+    from matplotlib.ticker import NullFormatter
+
+    for ax in axes:
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.legend(fontsize=7)
+        ax.tick_params(labelsize=7)
+
+
 def simulate_directory(directory, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=None, robustness=True,
-                       extra=None):
+                       extra=None, max_steps=5000):
     """Simulate the design in ``directory``; write ``simulation.json`` and ``compression.png``; return the record.
 
     ``extra``: fields added to ``simulation.json`` (the batch adds its ``name``, ``status`` and ``reason``).
@@ -152,7 +191,7 @@ def simulate_directory(directory, *, rings="free", hinge_stiffness=0.0, ring_sti
     t = design_tessellation(design, path)
     ratio = DEFAULT_RING_STIFFNESS_RATIO if ring_stiffness_ratio is None else ring_stiffness_ratio
     sim = simulate(t, rings=rings, hinge_stiffness=hinge_stiffness, ring_stiffness_ratio=ratio,
-                   robustness=robustness)
+                   robustness=robustness, max_steps=max_steps)
     from ..simulation.nodal import NodalModel
 
     with directory_lock(directory):

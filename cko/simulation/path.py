@@ -38,7 +38,8 @@ from .. import tolerances as tol
 from ..errors import CkoError
 from .nodal import Coordinates, NodalModel
 
-__all__ = ["EquilibriumPath", "compression", "PathError", "ZeroForceState", "zero_force_states", "barriers"]
+__all__ = ["EquilibriumPath", "compression", "PathError", "ZeroForceState", "zero_force_states", "barriers",
+           "collapse_groups", "layer_barriers"]
 
 
 #: The largest relative motion of a bar's two ends in one step, in units of ``c_1``: 80 steps or so for a
@@ -656,3 +657,50 @@ def barriers(states):
         else:
             before = s.energy
     return out
+
+
+#: A layer is snapping at a saddle when its height is further than this fraction of ``h1 - h2`` from both of
+#: its states (a layer on a stable branch at zero force sits exactly at one of them).
+SNAPPING_FRACTION = 0.05
+
+
+def collapse_groups(t, states):
+    """The snapping layers of each saddle, in path order: ``[[layer], [layer, layer], ...]``.
+
+    A saddle with more than one snapping layer is a simultaneous collapse (layers with equal force
+    peaks, e.g. mirror layers, on the branch that keeps them equal): its energy is not one layer's barrier.
+    """
+    groups, seen = [], set()
+    for s in states:
+        if s.kind == "saddle":
+            h = s.layer_heights
+            far = np.minimum(np.abs(h - t.h1), np.abs(h - t.h2)) / (t.h1 - t.h2)
+            snapping = [int(i) for i in np.argsort(-far) if far[i] > SNAPPING_FRACTION and i not in seen]
+            if not snapping:
+                snapping = [int(i) for i in np.argsort(-far) if i not in seen][:1]
+            seen.update(snapping)
+            groups.append(snapping)
+    return groups
+
+
+def layer_barriers(t, states):
+    """Each layer's barrier in the full model, from the load-free states of a path.
+
+    Returns
+    -------
+    groups : list of list of int
+        :func:`collapse_groups`: the layers snapping at each saddle, in path order.
+    per_layer : list of float or None
+        Bottom first: the barrier of the saddle where the layer snaps alone, None where it snaps with
+        others (their saddle is not one layer's) or not at all.
+    together : list of (list of int, float)
+        The groups of more than one layer, sorted, with their saddle's barrier.
+    """
+    groups = collapse_groups(t, states)
+    per_layer, together = [None] * t.m, []
+    for group, b in zip(groups, barriers(states)):
+        if len(group) == 1:
+            per_layer[group[0]] = float(b)
+        else:
+            together.append((sorted(group), float(b)))
+    return groups, per_layer, together

@@ -32,7 +32,11 @@ from .hinges import dihedral_angles
 from .nodal import Coordinates, NodalModel
 from .stability import designed_states, state_stability
 
-__all__ = ["continuous_angles", "relax", "Relaxed", "relaxed_stability", "hinge_robustness", "Robustness"]
+__all__ = ["continuous_angles", "relax", "Relaxed", "relaxed_stability", "hinge_robustness", "Robustness",
+           "parameter_sweep", "RING_RATIOS"]
+
+#: The ring stiffness ratios of :func:`parameter_sweep`: from rings barely stiffer than creases to nearly rigid.
+RING_RATIOS = (1e1, 1e2, 1e3, 1e4)
 
 #: Steps of the straight path in ``(h, phi)`` along which the hinge angles are followed.
 CONTINUATION_STEPS = 64
@@ -208,3 +212,55 @@ def hinge_robustness(t, *, rings="free", k_min=1e-6, k_max=1.0, ratio=None, refi
             mid = float(np.sqrt(good * bad))
             good, bad = (mid, bad) if passes(mid) else (good, mid)
     return Robustness(good, bad, rings, tested)
+
+
+def _sweep_row(t, model, rings, states, parameter, value, branches):
+    """One row of :func:`parameter_sweep`: the relaxed designed heights and the path's barriers of ``model``."""
+    from .path import PathError, compression, layer_barriers, zero_force_states
+
+    heights, errors = [], []
+    for s in states:
+        try:
+            X = relax(model, s, rings=rings).positions
+            heights.append(float(X[-1, 2] - X[0, 2]))
+        except RelaxationError as e:
+            heights.append(None)
+            errors.append(str(e))
+    try:
+        path = compression(model, rings=rings, branches=branches)
+        barriers = layer_barriers(t, zero_force_states(model, path))[1]
+    except PathError as e:
+        barriers = [None] * t.m
+        errors.append(str(e))
+    return {"parameter": parameter, "value": float(value), "stable_heights": heights, "barriers": barriers,
+            "errors": errors}
+
+
+def parameter_sweep(t, *, rings="free", hinge_stiffnesses=(), ring_stiffness_ratios=RING_RATIOS,
+                    hinge_stiffness=0.0, ring_stiffness_ratio=None, states=None, branches=True):
+    """How the designed states' heights and the layers' barriers move with the hinge stiffness and the
+    ring stiffness ratio (item 4 of the nodal model: robustness).
+
+    For each ``K`` of ``hinge_stiffnesses`` (ring ratio ``ring_stiffness_ratio``) and each ratio of
+    ``ring_stiffness_ratios`` (hinge stiffness ``hinge_stiffness``; skipped with rigid rings, which no
+    ratio changes): the height of the equilibrium each designed state relaxes into (:func:`relax`; top
+    ring load-free) and each layer's barrier on the compression path
+    (:func:`~cko.simulation.path.layer_barriers`).
+
+    Returns
+    -------
+    list of dict
+        ``{"parameter": "hinge_stiffness" | "ring_stiffness_ratio", "value", "stable_heights": [one per
+        designed state, None where it relaxes to no equilibrium], "barriers": [one per layer, bottom first,
+        None where not one layer's], "errors": [why a value is missing]}``.
+    """
+    from .nodal import DEFAULT_RING_STIFFNESS_RATIO
+
+    ratio = DEFAULT_RING_STIFFNESS_RATIO if ring_stiffness_ratio is None else ring_stiffness_ratio
+    states = designed_states(t) if states is None else states
+    rows = [_sweep_row(t, NodalModel(t, ring_stiffness_ratio=ratio, hinge_stiffness=k), rings, states,
+                       "hinge_stiffness", k, branches) for k in hinge_stiffnesses]
+    if rings == "free":
+        rows += [_sweep_row(t, NodalModel(t, ring_stiffness_ratio=r, hinge_stiffness=hinge_stiffness), rings,
+                            states, "ring_stiffness_ratio", r, branches) for r in ring_stiffness_ratios]
+    return rows

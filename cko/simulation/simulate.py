@@ -20,8 +20,8 @@ import numpy as np
 
 from .. import tolerances as tol
 from .nodal import DEFAULT_RING_STIFFNESS_RATIO, RING_MODES, Coordinates, NodalModel
-from .path import barriers, compression, zero_force_states
-from .robustness import hinge_robustness, relaxed_stability
+from .path import compression, layer_barriers, zero_force_states
+from .robustness import hinge_robustness, parameter_sweep, relaxed_stability
 from .stability import designed_states, state_stability
 
 __all__ = ["Simulation", "simulate", "max_path_deviation_reduced"]
@@ -65,6 +65,9 @@ class Simulation:
         collapse together, layers that did not snap.
     bifurcations : list of dict
         The branch points of the path (:attr:`cko.simulation.path.EquilibriumPath.bifurcations`).
+    sweep : list of dict
+        :func:`~cko.simulation.robustness.parameter_sweep`: designed heights and barriers at a tenth, a third
+        and all of ``robust_up_to_k``, and at ring stiffness ratios 10 to 1e4 (free rings).
 
     Besides the record, ``positions`` holds the node positions ``(N, 3)`` of every path point (for
     :func:`cko.pipeline.simulation_files.animate_compression`; not in ``to_dict()``).
@@ -86,6 +89,7 @@ class Simulation:
     robustness: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     bifurcations: list = field(default_factory=list)
+    sweep: list = field(default_factory=list)
 
     def to_dict(self):
         return asdict(self)
@@ -113,30 +117,6 @@ def _layer_energy(model, coords, path):
         e = (L - L0) ** 2 / (2 * L0 * model.c_ref)
         out.append(np.bincount(layer, weights=e, minlength=model.m).tolist())
     return out
-
-
-#: A layer is snapping at a saddle when its height is further than this fraction of ``h1 - h2`` from both of
-#: its states (a layer on a stable branch at zero force sits exactly at one of them).
-SNAPPING_FRACTION = 0.05
-
-
-def _collapse_order(t, states):
-    """The snapping layers of each saddle, in path order: ``[[layer], [layer, layer], ...]``.
-
-    A saddle with more than one snapping layer is a simultaneous collapse (layers with equal force
-    peaks, e.g. mirror layers, on the branch that keeps them equal): its energy is not one layer's barrier.
-    """
-    groups, seen = [], set()
-    for s in states:
-        if s.kind == "saddle":
-            h = s.layer_heights
-            far = np.minimum(np.abs(h - t.h1), np.abs(h - t.h2)) / (t.h1 - t.h2)
-            snapping = [int(i) for i in np.argsort(-far) if far[i] > SNAPPING_FRACTION and i not in seen]
-            if not snapping:
-                snapping = [int(i) for i in np.argsort(-far) if i not in seen][:1]
-            seen.update(snapping)
-            groups.append(snapping)
-    return groups
 
 
 def _bifurcation_note(b):
@@ -193,7 +173,7 @@ def max_path_deviation_reduced(t, path):
 
 
 def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAULT_RING_STIFFNESS_RATIO,
-             robustness=True, branches=True):
+             robustness=True, branches=True, max_steps=5000):
     """Simulate tessellation ``t`` in the nodal bar-and-hinge model.
 
     Parameters
@@ -204,9 +184,13 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
         ``K = k / EA`` of every fold line (0: the paper's truss model).
     ring_stiffness_ratio : float
     robustness : bool
-        Also sweep the hinge stiffness (:func:`~cko.simulation.robustness.hinge_robustness`).
+        Also find the largest hinge stiffness every designed state survives
+        (:func:`~cko.simulation.robustness.hinge_robustness`) and sweep the hinge stiffness up to it and the
+        ring stiffness ratio (:func:`~cko.simulation.robustness.parameter_sweep`).
     branches : bool
         Leave the path at branch points for the branch of lowest energy (:func:`~cko.simulation.path.compression`).
+    max_steps : int
+        The path's largest number of continuation steps.
 
     Returns
     -------
@@ -239,18 +223,15 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
         full = relaxed_stability(model, s, rings=rings)[1] if hinge_stiffness > 0 else \
             state_stability(model, s, rings=rings)
         records.append(_state_record(reduced, full))
-    path = compression(model, rings=rings, branches=branches)
+    path = compression(model, rings=rings, branches=branches, max_steps=max_steps)
     zero = zero_force_states(model, path)
-    groups = _collapse_order(t, zero)
+    groups, full_barriers, together = layer_barriers(t, zero)
     order = [i for g in groups for i in g]
-    full_barriers, notes = [None] * t.m, [_bifurcation_note(b) for b in path.bifurcations]
-    for group, b in zip(groups, barriers(zero)):
-        if len(group) == 1:
-            full_barriers[group[0]] = float(b)
-        else:
-            notes.append(f"layers {sorted(group)} collapse together on the path (force peaks equal or nearly: a "
-                         "branch point this path did not leave): their saddle's energy "
-                         f"{b:.6g} is not one layer's barrier, so their barriers_full are null")
+    notes = [_bifurcation_note(b) for b in path.bifurcations]
+    for group, b in together:
+        notes.append(f"layers {group} collapse together on the path (force peaks equal or nearly: a branch point "
+                     f"this path did not leave): their saddle's energy {b:.6g} is not one layer's barrier, so their "
+                     "barriers_full are null")
     missing = [i for i in range(t.m) if i not in order]
     if missing:
         notes.append(f"layers {missing} did not snap on the path: their barriers_full are null")
@@ -261,11 +242,17 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
                    "force": path.force.tolist(), "energy": path.energy.tolist(),
                    "layer_energy": _layer_energy(model, coords, path), "layer_heights": path.layer_heights.tolist(),
                    "residual": path.residual.tolist(), "stop": path.stop}
-    sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio, states=states) if robustness else None
+    sweep, rows = None, []
+    if robustness:
+        sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio, states=states)
+        k = sweep.robust_up_to_k
+        rows = parameter_sweep(t, rings=rings, hinge_stiffnesses=[k / 10, k / 3, k] if k else [sweep.tested[0][0]],
+                               ring_stiffness_ratio=ring_stiffness_ratio, hinge_stiffness=hinge_stiffness,
+                               states=states, branches=branches)
     sim = Simulation(rings, float(hinge_stiffness), float(ring_stiffness_ratio), records, path_record, order,
                      designed_order, full_barriers, [float(b) for b in t.barrier], peaks, deviation,
                      None if sweep is None else sweep.robust_up_to_k, time.perf_counter() - t0,
-                     {} if sweep is None else sweep.to_dict(), notes, list(path.bifurcations))
+                     {} if sweep is None else sweep.to_dict(), notes, list(path.bifurcations), rows)
     base = model.positions(1)
     sim.positions = [coords.positions(y, base) for y in path.coordinates]      # not in the record: for pictures
     return sim
