@@ -99,8 +99,12 @@ def test_the_batch_entry_records_every_outcome(tmp_path):
     (broken / "design.json").write_text("{not json")
     r = simulate_entry(broken)
     assert r["status"] == "invalid" and json.loads((broken / "simulation.json").read_text())["status"] == "invalid"
-    for d in (not_made, broken):                          # a picture saying why, and no animation
-        assert (d / "compression.png").read_bytes()[:4] == b"\x89PNG" and not (d / "compression.gif").exists()
+    from PIL import Image
+
+    for d in (not_made, broken):                          # pictures saying why: no earlier run's animation
+        assert (d / "compression.png").read_bytes()[:4] == b"\x89PNG"
+        with Image.open(d / "compression.gif") as gif:
+            assert gif.format == "GIF" and gif.n_frames == 1
 
 
 @pytest.mark.parametrize("full, reduced, rings, order, expected", [

@@ -270,6 +270,12 @@ def test_simulation_is_an_opt_in_rule_that_never_stops_the_batch(tmp_path):
     assert "simulation.json;compression.png;compression.gif" in rows["bilayer"]["files"]
     page = (d / "outputs/summary.html").read_text()
     assert "<th>stable in the full model</th>" in page and "<th>bistable up to K</th>" in page
+    # the report shows both pictures of every design: the plot and the animation (a placeholder frame
+    # for the design that was not made)
+    p = snakemake(d, *REPORT.split()[1:], "--config", "catalog=c.yaml", "figures=False", "simulate=True")
+    assert p.returncode == 0, p.stderr[-3000:]
+    html = (d / "outputs/report.html").read_text(errors="replace")
+    assert "Simulations" in html and html.count("compression.gif") >= 2 and "image/gif" in html
     # without the option no simulation runs
     (tmp_path / "off").mkdir()
     d2 = copy_project(tmp_path / "off")

@@ -14,6 +14,9 @@ directory:
 - :mod:`cko.bench.fabrication`: seconds per output against design size;
 - :mod:`cko.bench.conditioning`: the better-conditioned forms against the
   textbook ones;
+- :mod:`cko.bench.simulation`: the nodal simulation against the reduced
+  model, its path's seconds against degrees of freedom, the paper's catalog
+  in the free-ring model;
 - :mod:`cko.bench.profile`: a profile of ``cko design`` + ``cko fabricate``.
 
 Timings are medians of repeated runs on this machine; tests never assert

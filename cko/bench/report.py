@@ -22,6 +22,7 @@ SUITES = {
     "surfaces": ("cko.bench.surfaces", "surfaces_section"),
     "fabrication": ("cko.bench.fabrication", "fabrication_section"),
     "conditioning": ("cko.bench.conditioning", "conditioning_section"),
+    "simulate": ("cko.bench.simulation", "simulation_section"),
     "profile": ("cko.bench.profile", "profile_section"),
 }
 

@@ -82,8 +82,9 @@ def _solve_entry(solve, spec, directory):
     return record
 
 
-def write_placeholder(path, title, text):
-    """A PNG saying why there is no picture (for reports and summaries)."""
+def write_placeholder(path, title, text, format="png"):
+    """A picture saying why there is no picture (for reports and summaries): a PNG, or a one-frame GIF."""
+    import io
     import textwrap
 
     import matplotlib
@@ -95,7 +96,16 @@ def write_placeholder(path, title, text):
     fig.text(0.5, 0.7, title, ha="center", va="center", fontsize=12, weight="bold")
     fig.text(0.5, 0.35, "\n".join(textwrap.wrap(text, 80)[:6]), ha="center", va="center", fontsize=8)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
+        if format == "gif":
+            from PIL import Image
+
+            buffer = io.BytesIO()
+            fig.savefig(buffer, dpi=100, format="png")
+            buffer.seek(0)
+            with Image.open(buffer) as im:
+                im.convert("P", palette=Image.ADAPTIVE).save(tmp, format="GIF")
+        else:
+            fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
 
 
@@ -174,9 +184,10 @@ def fabricate_entry(directory, **options):
 def simulate_entry(directory, **options):
     """Simulate the design in ``directory`` (:func:`cko.pipeline.simulation_files.simulate_directory`); never raise.
 
-    ``simulation.json`` and ``compression.png`` always exist afterwards: the simulation with
-    ``status`` ``ok`` (and ``compression.gif``), or a record ``{"name", "status", "reason"}`` with a
-    placeholder picture saying why: ``skipped`` (the design was not made), ``invalid`` (a bad
+    ``simulation.json``, ``compression.png`` and ``compression.gif`` always exist afterwards (the
+    report shows both pictures): the simulation with ``status`` ``ok``, or a record ``{"name",
+    "status", "reason"}`` with placeholder pictures saying why (the GIF a single frame, never an
+    earlier run's animation): ``skipped`` (the design was not made), ``invalid`` (a bad
     design.json or option), ``check failed`` (no equilibrium path), ``error`` (a bug).
 
     Raises
@@ -209,11 +220,9 @@ def simulate_entry(directory, **options):
         record = {"name": name, **_unexpected(exc)}
     with directory_lock(directory):
         write_json(os.path.join(directory, SIMULATION_FILE), record)
-        write_placeholder(os.path.join(directory, PLOT_FILE), f"{name}: no simulation",
-                          record["reason"] or record["status"])
-        stale = os.path.join(directory, GIF_FILE)                 # an earlier run's animation is not this design's
-        if os.path.isfile(stale) and not os.path.islink(stale):
-            os.remove(stale)
+        why = record["reason"] or record["status"]
+        write_placeholder(os.path.join(directory, PLOT_FILE), f"{name}: no simulation", why)
+        write_placeholder(os.path.join(directory, GIF_FILE), f"{name}: no simulation", why, format="gif")
     return record
 
 

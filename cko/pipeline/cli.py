@@ -296,7 +296,7 @@ def build_parser():
                         "fabrication and a profile: DIR/REPORT.md + DIR/bench.json")
     bn.add_argument("--out", required=True, help="output directory")
     bn.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (under two minutes)")
-    bn.add_argument("--suites", help="comma-separated subset of: solvers, units, surfaces, fabrication, "
+    bn.add_argument("--suites", help="comma-separated subset of: solvers, units, surfaces, fabrication, simulate, "
                     "conditioning, profile (default: all)")
     bn.set_defaults(run=_cmd_bench)
     return p

@@ -47,7 +47,10 @@ rule simulate_design:
         fabricated="outputs/{design}/fabrication.json",
     output:
         record="outputs/{design}/simulation.json",
-        plot=report("outputs/{design}/compression.png", category="Simulations", labels={"design": "{design}"}),
+        plot=report("outputs/{design}/compression.png", category="Simulations",
+                    labels={"design": "{design}", "figure": "energy and force"}),
+        animation=report("outputs/{design}/compression.gif", category="Simulations",
+                         labels={"design": "{design}", "figure": "animation"}),
     log:
         "outputs/logs/simulate_design/{design}.log",
     benchmark:

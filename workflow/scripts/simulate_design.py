@@ -1,4 +1,4 @@
-"""Rule simulate_design: outputs/<design>/ -> simulation.json, compression.png (a placeholder when not simulated), compression.gif."""
+"""Rule simulate_design: outputs/<design>/ -> simulation.json, compression.png, compression.gif (placeholders when not simulated)."""
 import os
 import sys
 
