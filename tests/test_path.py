@@ -142,3 +142,16 @@ def test_free_rings_depart_from_the_reduced_model_by_a_measured_amount():
     free = compression(NodalModel(t), rings="free")
     assert max_path_deviation_reduced(t, rigid) <= 1e-9
     assert 1e-7 < max_path_deviation_reduced(t, free) < 1e-2       # the rings give way, a little
+
+
+def test_a_tiny_hinge_stiffness_moves_the_barriers_a_tiny_amount():
+    """Continuity in K: springs of K = 1e-8 hold each folded layer a little open, and contact then takes
+    over from them; neither may pass for a layer's snap (it did once: a 5e-9 'barrier')."""
+    FIG12B = {"name": "fig12b", "kind": "energy", "n": 8,
+              "targets": [{"h1": 0.8, "h2": 0, "barrier": 6e-4}, {"h1": 0.6, "h2": 0, "barrier": 1e-3},
+                          {"h1": 0.4, "h2": 0, "barrier": 2e-3}]}
+    t = cko.solve(FIG12B).tessellation
+    soft = simulate(t, rings="free", hinge_stiffness=1e-8, robustness=False)
+    assert soft.collapse_order == [0, 1, 2] and not soft.notes
+    np.testing.assert_allclose(soft.barriers_full, t.barrier, rtol=1e-4)
+    assert all(s["stable_full"] is True and s["kernel"] == 0 for s in soft.states)   # the springs remove the kernel

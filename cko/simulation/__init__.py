@@ -8,15 +8,16 @@ plate), every edge a bar, every fold line a rotational spring:
 * :mod:`~cko.simulation.nodal`: :class:`NodalModel` (the tessellation's bars and hinges) and
   :class:`Coordinates` (the ring conditions ``"rigid"`` and ``"free"``);
 * :mod:`~cko.simulation.stability`: the second-order stability of the designed states;
-* :mod:`~cko.simulation.robustness`: relaxation under hinge springs and the largest stiffness
-  every designed state survives ("bistable up to K");
-* :mod:`~cko.simulation.path`: the compression path (pseudo-arclength continuation, contact of
-  flat layers), its load-free states and the full model's barriers;
+* :mod:`~cko.simulation.robustness`: relaxation under hinge springs, the largest stiffness
+  every designed state survives ("bistable up to K"), and the sweeps of ``K`` and of the ring
+  stiffness ratio;
+* :mod:`~cko.simulation.path`: the compression path (pseudo-arclength continuation through
+  snap-backs, contact of flat layers, branch switching at branch points, limit points), its
+  load-free states and the full model's barriers;
 * :mod:`~cko.simulation.simulate`: :func:`simulate`, all of it as one record.
 
 ``cko simulate DIR`` (:mod:`cko.pipeline.simulation_files`) writes the record as
-``simulation.json`` with ``compression.png``.  Still to come (issue 13):
-``compression.gif``, the workflow rule and summary columns, the bench suite.
+``simulation.json`` with ``compression.png`` and ``compression.gif``.
 """
 
 from .nodal import DEFAULT_RING_STIFFNESS_RATIO, RING_MODES, Coordinates, NodalModel

@@ -13,17 +13,28 @@ bordered system
 
 ``[ H_(free, :) ; t^T ] dy = -[ g_free ; t^T (y - y_prev) - ds ]``,
 
-the new tangent from the same matrix (its orientation kept).  Every accepted
-point's residual force is checked (:data:`cko.tolerances.SIMULATION_FORCE_RTOL`)
-and recorded: no point that is not an equilibrium is reported.  The axial
-force is ``F / EA = c_1 dU/dz_top`` (negative in compression), as in
+the new tangent from the same matrix (its orientation kept).  The matrix is
+sparse (LU with its own unknown on each diagonal, threshold pivoting); the
+tangent's factorisation serves chord iterations of the next step, and full
+Newton takes over when they stall.  The step is limited by the deformation
+it makes (:data:`STEP_FRACTION`), not by the rings' common motion.  Every
+accepted point's residual force is checked
+(:data:`cko.tolerances.SIMULATION_FORCE_RTOL`) and recorded: no point that
+is not an equilibrium is reported.  The axial force is
+``F / EA = c_1 dU/dz_top`` (negative in compression), as in
 :func:`cko.design.compression.compression_path`.
 
-A layer that reaches zero height (folded flat) is held flat from then on:
-contact, as equality constraints with Lagrange multipliers (the contact
-force enters the top's reaction).  The path stops at the all-folded height,
-or after ``max_steps``.  Hinge springs (``K > 0``) are measured on the rest
-angles' branch; the path is meant for ``K = 0`` and small ``K``.
+A layer that reaches zero height (folded flat) is landed on flat (regula
+falsi on the step) and held flat from then on: contact, as equality
+constraints with Lagrange multipliers (the contact force enters the top's
+reaction).  A change of sign of the bordered matrix's determinant between two
+points is a branch point (equal force peaks, e.g. mirror layers): the path
+leaves it for the bifurcating branch of lowest energy (:func:`_switch_branch`)
+and says so.  A change of sign of ``dH/ds`` is a limit point of the height
+(the path snaps back): it is located (:func:`_limit_point`) for the energy
+peaks along the path.  The path stops at the all-folded height, or after
+``max_steps``.  Hinge springs (``K > 0``) are measured on the rest angles'
+branch; the path is meant for ``K = 0`` and small ``K``.
 """
 
 from __future__ import annotations
@@ -669,6 +680,8 @@ def collapse_groups(t, states):
 
     A saddle with more than one snapping layer is a simultaneous collapse (layers with equal force
     peaks, e.g. mirror layers, on the branch that keeps them equal): its energy is not one layer's barrier.
+    A saddle with none (every layer at one of its states: e.g. where contact takes over from hinge springs
+    that hold a folded layer a little open) is no layer's snap: its group is empty.
     """
     groups, seen = [], set()
     for s in states:
@@ -676,8 +689,6 @@ def collapse_groups(t, states):
             h = s.layer_heights
             far = np.minimum(np.abs(h - t.h1), np.abs(h - t.h2)) / (t.h1 - t.h2)
             snapping = [int(i) for i in np.argsort(-far) if far[i] > SNAPPING_FRACTION and i not in seen]
-            if not snapping:
-                snapping = [int(i) for i in np.argsort(-far) if i not in seen][:1]
             seen.update(snapping)
             groups.append(snapping)
     return groups
@@ -699,6 +710,8 @@ def layer_barriers(t, states):
     groups = collapse_groups(t, states)
     per_layer, together = [None] * t.m, []
     for group, b in zip(groups, barriers(states)):
+        if not group:
+            continue
         if len(group) == 1:
             per_layer[group[0]] = float(b)
         else:
