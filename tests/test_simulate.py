@@ -36,6 +36,8 @@ def test_the_record_has_every_field_and_the_rigid_model_is_the_design():
     path = s["path"]
     assert len(path["force"]) == len(path["energy"]) == len(path["layer_energy"]) == len(path["displacement"])
     assert max(path["residual"]) <= 1e-8 / t.c[0] and path["stop"] == "all layers folded"
+    stable = [z["height"] for z in path["load_free_states"] if z["kind"] == "stable"]   # found on the way
+    np.testing.assert_allclose(stable, cko.compression_path(t).stable_heights[1:-1], atol=1e-9 * t.c[0])
     # with rigid rings and no hinges the creases hold all the energy
     np.testing.assert_allclose(np.sum(path["layer_energy"], axis=1), path["energy"], rtol=1e-9, atol=1e-18)
 

@@ -42,7 +42,9 @@ class Simulation:
     path : dict
         ``displacement`` (from the deployed height), ``height``, ``force``, ``energy``,
         ``layer_energy`` (per point, per layer: its creases' energy), ``layer_heights``, ``residual``,
-        ``stop``.
+        ``stop``, ``load_free_states`` (the stable states and saddles found on the way, each solved at
+        zero force: ``kind``, ``height``, ``energy``, ``layer_heights``, ``layers_flat``) and
+        ``limit_points`` (where the path snaps back: ``height``, ``energy``, ``force``, ``index``).
     collapse_order : list of int
         Layers (bottom = 0) in the order they snap on the path.
     designed_order : list of int
@@ -241,7 +243,11 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
     path_record = {"displacement": (path.height[0] - path.height).tolist(), "height": path.height.tolist(),
                    "force": path.force.tolist(), "energy": path.energy.tolist(),
                    "layer_energy": _layer_energy(model, coords, path), "layer_heights": path.layer_heights.tolist(),
-                   "residual": path.residual.tolist(), "stop": path.stop}
+                   "residual": path.residual.tolist(), "stop": path.stop,
+                   "load_free_states": [{"kind": z.kind, "height": z.height, "energy": z.energy,
+                                         "layer_heights": z.layer_heights.tolist(), "layers_flat": list(z.contact)}
+                                        for z in zero],
+                   "limit_points": [dict(p) for p in path.limit_points]}
     sweep, rows = None, []
     if robustness:
         sweep = hinge_robustness(t, rings=rings, ratio=ring_stiffness_ratio, states=states)
