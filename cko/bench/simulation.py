@@ -30,9 +30,9 @@ FIG12A = {"name": "fig12a", "kind": "energy", "n": 10,
 FIG12B = {"name": "fig12b", "kind": "energy", "n": 8,
           "targets": [{"h1": 0.8, "h2": 0, "barrier": 6e-4}, {"h1": 0.6, "h2": 0, "barrier": 1e-3},
                       {"h1": 0.4, "h2": 0, "barrier": 2e-3}]}
-SNAP_BACK = {"name": "snap-back 5 x 6", "kind": "energy", "n": 6,
+SNAP_BACK = {"name": "snap-back-5x6", "kind": "energy", "n": 6,
              "targets": [{"h1": 0.3 + 0.1 * i, "h2": 0, "barrier": 1e-4 * (1 + 0.5 * i)} for i in range(5)]}
-ENERGY_10X20 = {"name": "energy 10 x 20", "kind": "energy", "n": 20,
+ENERGY_10X20 = {"name": "energy-10x20", "kind": "energy", "n": 20,
                 "targets": [{"h1": 0.3 + 0.05 * i, "h2": 0, "barrier": 1e-4 * (1 + 0.5 * i)} for i in range(10)]}
 
 AGREEMENT = "largest |barrier_full / designed - 1| over the layers; max_path_deviation_reduced (fraction of " \
@@ -48,7 +48,7 @@ def _agreement(repeat, say):
 
     specs = [FIG12A, FIG12B, SNAP_BACK]
     try:
-        specs.append({"name": "fig8a hyperboloid 6 x 10", **_paper()["fig8a-hyperboloid"]})
+        specs.append({**_paper()["fig8a-hyperboloid"], "name": "fig8a-hyperboloid"})
     except (OSError, KeyError, CkoError):
         pass
     records = []
@@ -74,12 +74,12 @@ def _paper():
 
 
 def _speed_cases(quick):
-    cases = [(FIG12B["name"] + " 3 x 8", FIG12B)]
+    cases = [("fig12b 3 x 8", FIG12B)]
     if quick:
         return cases
     for m, n in ((6, 10), (10, 20), (20, 20)):
         cases.append((f"fig8a hyperboloid {m} x {n}", surface_spec("f8a", FIG8A, m, n)))
-    cases.append((ENERGY_10X20["name"], ENERGY_10X20))
+    cases.append(("energy 10 x 20", ENERGY_10X20))
     return cases
 
 
@@ -122,7 +122,14 @@ def _catalog(say):
         except CkoError:                                   # the catalog's deliberately infeasible entry
             continue
         say(f"simulate: catalog, {name}")
-        sim, sec, runs = median_time(lambda: simulate(t, rings="free"), 1)
+        try:
+            sim, sec, runs = median_time(lambda: simulate(t, rings="free"), 1)
+        except CkoError as exc:                            # the report says so; the other designs go on
+            records.append(Record("simulate", name, "free rings, K = 0", {"m": t.m, "n": t.n}, None, [], None,
+                                  CATALOG, {"stable_full": "-", "verdicts": [], "robust_up_to_k": None,
+                                            "collapse_as_designed": None, "layers_with_a_barrier": 0,
+                                            "notes": [f"no simulation: {exc}"], "max_path_deviation_reduced": None}))
+            continue
         alone = [(b, d) for b, d in zip(sim.barriers_full, t.barrier) if b is not None]
         err = max(abs(b / d - 1) for b, d in alone) if alone else None
         stable = [s["stable_full"] for s in sim.states]
@@ -197,7 +204,7 @@ def _headlines(agreement, speed, catalog):
                    f"({len(agreement)} designs, snap-backs and branch points included).")
     tri = next((r for r in speed if r.problem.startswith("fig12b") and "free" in r.method), None)
     big = next((r for r in speed if r.problem == "fig8a hyperboloid 10 x 20" and "free" in r.method), None)
-    hard = next((r for r in speed if r.problem == ENERGY_10X20["name"] and "free" in r.method), None)
+    hard = next((r for r in speed if r.problem == "energy 10 x 20" and "free" in r.method), None)
     if tri:
         out.append(f"Nodal simulation: the figure 12(b) trilayer's whole free-ring compression path takes "
                    f"{fmt(tri.seconds)} s ({tri.sizes['dof']} coordinates, {tri.extra['points']} points)"

@@ -25,7 +25,8 @@ is not an equilibrium is reported.  The axial force is
 :func:`cko.design.compression.compression_path`.
 
 A layer that reaches zero height (folded flat) is landed on flat (regula
-falsi on the step) and held flat from then on: contact, as equality
+falsi on the step) and held flat from then on (the branch with the new
+contact is followed the way the test goes, the top moving down): contact, as equality
 constraints with Lagrange multipliers (the contact force enters the top's
 reaction).  A change of sign of the bordered matrix's determinant between two
 points is a branch point (equal force peaks, e.g. mirror layers): the path
@@ -197,6 +198,8 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
                                 f"{rows[-1][0]:.6g}")
         before = tangent
         tangent = state.tangent(tangent)
+        if through and tangent[state.iz] > 0.0:           # contact starts a new branch through this point:
+            tangent = state.tangent(-tangent)                 # follow it the way the test goes, top down
         if limits and not through and tangent[state.iz] * before[state.iz] < 0.0 and contact == tuple(state.contact):
             limit_points.append(dict(_limit_point(state, snapshot, before, ds, max_newton), index=len(rows)))
         rows.append(state.row())
@@ -235,7 +238,9 @@ def _switch_branch(state, tangent, ds, max_newton):
     (tangent, record) or None
         The new branch's tangent and ``{"height", "layers", "first", "energies"}``: the top height at the
         branch point, the layers whose heights part there, the one that folds first on the branch
-        followed, the energies of the two trial points.  None if neither sense converged.
+        followed, the energies of the two trial points.  None (the path stays on its branch) if neither
+        sense converged to a point with every free layer above flat, or if the direction moves one layer
+        alone (no symmetry between layers is broken: not a branch point of this kind).
     """
     size, D = state.coords.size, state.D
     v = np.random.default_rng(0).standard_normal(state._lu.shape[0])
@@ -251,11 +256,17 @@ def _switch_branch(state, tangent, ds, max_newton):
     for sense in (1.0, -1.0):
         state.restore(start)
         if state._newton(sense * phi, ds, 2 * max_newton, None):
+            h = state.layer_heights()
+            if np.any(np.delete(h, state.contact) < 0.0):   # through flat: not a branch of this contact set
+                continue
             energy = state.evaluate(state.y, hessian=False)[0]
-            trials.append((energy, sense, state.snapshot(), state.layer_heights() - start[3]))
+            trials.append((energy, sense, state.snapshot(), h - start[3]))
     state.restore(start)
     if not trials:
         return None
+    dh = trials[0][3]
+    if np.count_nonzero(np.abs(dh) > 0.5 * np.max(np.abs(dh))) < 2:
+        return None                                           # one layer alone: no symmetry broken here
     energies = [e for e, *_ in trials]
     if len(trials) == 2 and abs(energies[0] - energies[1]) <= tol.SIMULATION_MIRROR_RTOL * max(map(abs, energies)):
         def first_down(trial):                                # the lowest layer that parts, going down first
@@ -272,6 +283,8 @@ def _switch_branch(state, tangent, ds, max_newton):
     record = {"height": float(X[-1, 2] - X[0, 2]), "layers": parting,
               "first": int(parting[int(np.argmin(dh[parting]))]) if parting else None, "energies": energies}
     tangent = state.tangent(chosen[1] * phi)
+    if tangent[state.iz] > 0.0:                               # along the new branch the way the test goes, top down
+        tangent = -tangent
     return state.tangent(tangent), record                    # the determinant's sign along the new tangent
 
 

@@ -121,6 +121,11 @@ def _layer_energy(model, coords, path):
     return out
 
 
+def _ones(layers):
+    """Layer indices as people count them, from 1 at the bottom (the record's lists count from 0)."""
+    return ", ".join(str(i + 1) for i in layers)
+
+
 def _bifurcation_note(b):
     layers, first = b["layers"], b["first"]
     energies = b["energies"]
@@ -128,8 +133,9 @@ def _bifurcation_note(b):
         "its other branch (the mirror image) has the same energy" if abs(energies[0] - energies[1]) <=
         tol.SIMULATION_MIRROR_RTOL * max(map(abs, energies)) else
         f"its other branch's energy is higher ({max(energies):.6g} against {min(energies):.6g})")
-    return (f"at top height {b['height']:.6g} the path reaches a branch point where layers {layers} part (equal "
-            f"force peaks, e.g. mirror layers); it follows the branch of lowest energy, on which layer {first} "
+    return (f"at top height {b['height']:.6g} the path reaches a branch point where layers {_ones(layers)} "
+            f"(bottom = 1) part (equal force peaks, e.g. mirror layers); it follows the branch of lowest energy, on "
+            f"which layer {'-' if first is None else first + 1} "
             f"folds first; {other}")
 
 
@@ -231,12 +237,12 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
     order = [i for g in groups for i in g]
     notes = [_bifurcation_note(b) for b in path.bifurcations]
     for group, b in together:
-        notes.append(f"layers {group} collapse together on the path (force peaks equal or nearly: a branch point "
+        notes.append(f"layers {_ones(group)} (bottom = 1) collapse together on the path (force peaks equal or nearly: a branch point "
                      f"this path did not leave): their saddle's energy {b:.6g} is not one layer's barrier, so their "
                      "barriers_full are null")
     missing = [i for i in range(t.m) if i not in order]
     if missing:
-        notes.append(f"layers {missing} did not snap on the path: their barriers_full are null")
+        notes.append(f"layers {_ones(missing)} (bottom = 1) did not snap on the path: their barriers_full are null")
     peaks = _path_peaks(path, zero)
     coords = Coordinates(model, rings, height=True)
     deviation = max_path_deviation_reduced(t, path)
