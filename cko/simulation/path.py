@@ -624,8 +624,9 @@ def zero_force_states(model: NodalModel, path: EquilibriumPath, *, max_newton=30
     Newton on the load-free equilibrium (every gradient component, the top
     height's included, plus the contacts of the bracketing point) from the
     linear interpolation between the two path points.  Forces within
-    round-off (:data:`cko.tolerances.SIMULATION_FORCE_RTOL` ``c_1``) have no
-    sign.  A stable state with a layer not yet held flat but within
+    round-off (:data:`cko.tolerances.SIMULATION_FORCE_RTOL` ``c_1`` times the
+    path's largest force, in ``EA``: surface designs' forces are ~1e-7 EA)
+    have no sign.  A stable state with a layer not yet held flat but within
     :data:`STEP_FRACTION` ``c_1`` of flat is solved again with that layer
     held flat: a folded-flat layer's force vanishes to high order as it
     reaches flat, so the round-off of the force puts its zero a little above.
@@ -639,7 +640,8 @@ def zero_force_states(model: NodalModel, path: EquilibriumPath, *, max_newton=30
     coords = Coordinates(model, path.rings, height=True)
     base = model.positions(1)
     out = []
-    signed = np.flatnonzero(np.abs(F) > tol.SIMULATION_FORCE_RTOL * model.c_ref)   # the rest is round-off
+    noise = tol.SIMULATION_FORCE_RTOL * model.c_ref * min(1.0, float(np.max(np.abs(F), initial=0.0)))
+    signed = np.flatnonzero(np.abs(F) > noise)               # the rest is round-off
     for a, b in zip(signed[:-1], signed[1:]):
         if np.sign(F[a]) == np.sign(F[b]):
             continue
