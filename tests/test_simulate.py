@@ -79,6 +79,17 @@ def test_bad_options_are_refused_in_one_line(designed, args, needle):
     assert_refused(run_cko("simulate", designed, *args, "--no-robustness"), 2, needle)
 
 
+def test_a_short_path_says_it_is_short_and_still_writes_every_file(designed):
+    r = run_cko("simulate", designed, "--steps", "10", "--no-robustness")
+    assert r.code == 0, r.stderr
+    assert "path: 11 points, 10 steps" in r.stdout and "stopped before every layer folded" in r.stdout
+    from PIL import Image
+
+    with Image.open(designed / "compression.gif") as gif:                  # as many frames as points
+        assert gif.n_frames == 11
+    assert_no_partial(designed)
+
+
 def test_a_directory_without_a_design_is_refused(tmp_path):
     assert_refused(run_cko("simulate", tmp_path), 2, "design.json")
 

@@ -32,7 +32,8 @@ GIF_FRAMES = 36
 
 
 def animate_compression(sim, model, path, *, frames=GIF_FRAMES, fps=8):
-    """``compression.gif``: the facet mesh at ``frames`` points of the path, side view; returns the frame count.
+    """``compression.gif``: the facet mesh at ``frames`` points of the path (fewer if the path has fewer), side
+    view; returns the frame count.
 
     Raises
     ------
@@ -53,7 +54,9 @@ def animate_compression(sim, model, path, *, frames=GIF_FRAMES, fps=8):
     P = np.asarray(sim.positions)
     H = np.asarray(sim.path["height"])
     travel = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(H)) + 1e-300)])
-    picks = np.searchsorted(travel, np.linspace(0.0, travel[-1], frames)).clip(0, len(H) - 1)
+    picks = np.arange(len(H)) if len(H) <= frames else \
+        np.unique(np.searchsorted(travel, np.linspace(0.0, travel[-1], frames)).clip(0, len(H) - 1))
+    frames = len(picks)                                      # a short path (--steps): every point, fewer frames
     faces = model.faces
     lo, hi = P.reshape(-1, 3).min(axis=0), P.reshape(-1, 3).max(axis=0)
     fig = plt.figure(figsize=(4, 4))
@@ -70,7 +73,8 @@ def animate_compression(sim, model, path, *, frames=GIF_FRAMES, fps=8):
         ax.set_box_aspect(hi - lo + 1e-12)
         ax.view_init(elev=12, azim=-60)
         ax.set_axis_off()
-        ax.set_title(f"height {H[picks[k]]:.4g}, force {sim.path['force'][picks[k]]:+.3g} EA", fontsize=8)
+        ax.set_title(f"point {picks[k]} of {len(H) - 1}: height {H[picks[k]]:.4g}, force "
+                     f"{sim.path['force'][picks[k]]:+.3g} EA", fontsize=8)   # no two frames alike: none merged
 
     FuncAnimation(fig, draw, frames=frames).save(path, writer=PillowWriter(fps=fps))
     plt.close(fig)

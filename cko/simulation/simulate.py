@@ -240,6 +240,8 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
         notes.append(f"layers {_ones(group)} (bottom = 1) collapse together on the path (force peaks equal or nearly: a branch point "
                      f"this path did not leave): their saddle's energy {b:.6g} is not one layer's barrier, so their "
                      "barriers_full are null")
+    if path.stop != "all layers folded":
+        notes.append(f"the path stopped before every layer folded ({path.stop}; raise --steps / max_steps for more)")
     missing = [i for i in range(t.m) if i not in order]
     if missing:
         notes.append(f"layers {_ones(missing)} (bottom = 1) did not snap on the path: their barriers_full are null")
