@@ -125,6 +125,19 @@ def test_fabrication_records_verified_outputs(quick):
             assert r["extra"]["checks_passed"] == r["extra"]["checks"] > 0, r["method"]
 
 
+@pytest.mark.slow
+def test_simulation_records_agree_with_the_reduced_model(quick):
+    _, doc, _ = quick
+    rs = [r for r in doc["records"] if r["section"] == "simulate"]
+    agreement = [r for r in rs if r["method"] == "rigid rings, K = 0"]
+    assert agreement and all(r["error"] < 1e-8 and r["extra"]["max_path_deviation_reduced"] < 1e-9
+                             for r in agreement)
+    paths = [r for r in rs if r["method"].startswith("path")]
+    assert {r["method"] for r in paths} == {"path, rigid rings", "path, free rings"}
+    for r in paths:                                 # every point an equilibrium, the path complete
+        assert r["error"] <= 1.000001e-8 and r["extra"]["stop"] == "all layers folded" and r["sizes"]["dof"] > 0
+
+
 def test_unknown_suite_is_refused_with_exit_2(tmp_path):
     p = subprocess.run([sys.executable, "-m", "cko", "bench", "--quick", "--out", str(tmp_path / "b"),
                         "--suites", "solvers,nonsense"], capture_output=True, text=True, timeout=120)
