@@ -90,6 +90,25 @@ def test_a_short_path_says_it_is_short_and_still_writes_every_file(designed):
     assert_no_partial(designed)
 
 
+def test_a_picture_that_fails_its_check_exits_3_and_leaves_no_record(tmp_path, monkeypatch, capsys):
+    import cko.pipeline.simulation_files as files
+    from cko.errors import VerificationError
+    from cko.pipeline.cli import main
+
+    def broken(*args, **kwargs):
+        raise VerificationError("compression.gif: 3 frames read back instead of 36")
+
+    designed = tmp_path / "fig12a"
+    designed.mkdir()
+    write_json(designed / "design.json", cko.solve(SPEC).to_dict())
+    monkeypatch.setattr(files, "animate_compression", broken)
+    assert main(["simulate", str(designed), "--no-robustness", "--steps", "20"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "check failed: compression.gif" in err
+    assert not (designed / "simulation.json").exists() and not (designed / "compression.gif").exists()
+    assert_no_partial(designed)
+
+
 def test_a_directory_without_a_design_is_refused(tmp_path):
     assert_refused(run_cko("simulate", tmp_path), 2, "design.json")
 

@@ -190,6 +190,7 @@ def _cmd_fabricate(args, out):
 
 
 def _cmd_simulate(args, out):
+    from ..errors import VerificationError
     from ..pipeline.simulation_files import GIF_FILE, PLOT_FILE, SIMULATION_FILE, simulate_directory
     from ..simulation.path import PathError
 
@@ -200,6 +201,9 @@ def _cmd_simulate(args, out):
     except PathError as exc:
         sys.stderr.write(f"cko simulate: no equilibrium path: {_one_line(exc)}\n")
         return EXIT_NO_PATH
+    except VerificationError as exc:                          # a picture failed its read-back: nothing kept
+        sys.stderr.write(f"cko simulate: check failed: {_one_line(exc)}\n")
+        return EXIT_CHECK_FAILED
     import os
 
     for s in sim.states:
