@@ -183,10 +183,17 @@ def _agreement_quick(say):
 
 
 def _plot(speed, out_dir):
+    """Path seconds against coordinates: one line per ring condition through the designs of one family (the
+    figure 8a hyperboloid at growing sizes), the other designs as markers of their own."""
     series = []
-    for rings, style in (("rigid", "o-"), ("free", "s--")):
+    for rings, style in (("rigid", "o"), ("free", "s")):
         rs = [r for r in speed if r.method == f"path, {rings} rings"]
-        series.append((f"{rings} rings", [r.sizes["dof"] for r in rs], [r.seconds for r in rs], style))
+        for family in dict.fromkeys(r.problem.rsplit(" ", 3)[0] for r in rs):
+            fs = [r for r in rs if r.problem.rsplit(" ", 3)[0] == family]
+            line = "-" if rings == "rigid" else "--"
+            label = family if len(fs) > 1 else fs[0].problem
+            series.append((f"{label}, {rings} rings", [r.sizes["dof"] for r in fs], [r.seconds for r in fs],
+                           style + (line if len(fs) > 1 else "")))
     return loglog_plot(os.path.join(out_dir, "simulation_time_vs_dof.png"), series,
                        "coordinates of the path (degrees of freedom)", "seconds (median)",
                        "Nodal simulation: the whole compression path", floor=1e-6)
