@@ -123,9 +123,11 @@ def test_mirror_layers_leave_the_symmetric_branch_for_the_lowest_energy_one():
     t = _hyperboloid()
     s = simulate(t, rings="rigid", robustness=False)
     assert len(s.bifurcations) == t.m // 2
-    for b in s.bifurcations:
+    for b, note in zip(s.bifurcations, s.notes):
         a, c = b["layers"]
         assert a + c == t.m - 1 and b["first"] in (a, c)              # mirror pairs part there
+        first = min((a, c), key=s.collapse_order.index)               # the note names the one folded first
+        assert f"on which layer {first + 1} folds first" in note
     assert all("branch point" in note for note in s.notes) and len(s.notes) == t.m // 2
     np.testing.assert_allclose(s.barriers_full, t.barrier, rtol=1e-7)
     assert sorted(s.collapse_order) == list(range(t.m))

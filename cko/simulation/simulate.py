@@ -126,8 +126,10 @@ def _ones(layers):
     return ", ".join(str(i + 1) for i in layers)
 
 
-def _bifurcation_note(b):
-    layers, first = b["layers"], b["first"]
+def _bifurcation_note(b, order):
+    layers = b["layers"]
+    folded = [i for i in order if i in layers]                # which of them the path actually folds first
+    first = folded[0] if folded else b["first"]
     energies = b["energies"]
     other = "its other branch did not converge" if len(energies) < 2 else (
         "its other branch (the mirror image) has the same energy" if abs(energies[0] - energies[1]) <=
@@ -235,7 +237,7 @@ def simulate(t, *, rings="free", hinge_stiffness=0.0, ring_stiffness_ratio=DEFAU
     zero = zero_force_states(model, path)
     groups, full_barriers, together = layer_barriers(t, zero)
     order = [i for g in groups for i in g]
-    notes = [_bifurcation_note(b) for b in path.bifurcations]
+    notes = [_bifurcation_note(b, order) for b in path.bifurcations]
     for group, b in together:
         notes.append(f"layers {_ones(group)} (bottom = 1) collapse together on the path (force peaks equal or nearly: a branch point "
                      f"this path did not leave): their saddle's energy {b:.6g} is not one layer's barrier, so their "
