@@ -6,6 +6,7 @@ import pytest
 
 import cko
 from common import random_tessellation
+from cko.bench.problems import FIG12A, FIG12B
 from cko.model.energy import energy_bar
 from cko.model.states import saddle_point
 from cko.simulation.bars import bar_energy
@@ -290,11 +291,6 @@ def test_hinge_robustness_brackets_the_loss_of_bistability(trilayer):
 
 
 # -------------------------------------------------------------------------------- the compression path
-FIG12A = {"name": "fig12a", "kind": "energy", "n": 10,
-          "targets": [{"h1": 0.6, "h2": 0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0, "barrier": 5e-4}]}
-FIG12B = {"name": "fig12b", "kind": "energy", "n": 8,
-          "targets": [{"h1": 0.8, "h2": 0, "barrier": 6e-4}, {"h1": 0.6, "h2": 0, "barrier": 1e-3},
-                      {"h1": 0.4, "h2": 0, "barrier": 2e-3}]}
 
 
 @pytest.fixture(scope="module")

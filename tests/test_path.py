@@ -13,13 +13,8 @@ from cko.model.energy import energy_gradient
 from cko.pipeline.catalog import load_catalogs
 from cko.simulation.nodal import NodalModel
 from cko.simulation.path import compression, zero_force_states, barriers
+from cko.bench.problems import FIG12A, FIG12B, SNAP_BACK
 from cko.simulation.simulate import max_path_deviation_reduced, simulate
-
-#: Five layers in series, n = 6: while the bottom layer snaps the four others unload, so much that the
-#: top height rises again (a snap-back, 0.055 c_1 of it) before the layer reaches flat.
-SNAP_BACK = {"name": "snap-back", "kind": "energy", "n": 6,
-             "targets": [{"h1": 0.3 + 0.1 * i, "h2": 0, "barrier": 1e-4 * (1 + 0.5 * i)} for i in range(5)]}
-
 
 @pytest.fixture(scope="module")
 def snap_back():
@@ -137,8 +132,6 @@ def test_mirror_layers_leave_the_symmetric_branch_for_the_lowest_energy_one():
 
 
 def test_free_rings_depart_from_the_reduced_model_by_a_measured_amount():
-    FIG12A = {"name": "fig12a", "kind": "energy", "n": 10,
-              "targets": [{"h1": 0.6, "h2": 0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0, "barrier": 5e-4}]}
     t = cko.solve(FIG12A).tessellation
     rigid = compression(NodalModel(t), rings="rigid")
     free = compression(NodalModel(t), rings="free")
@@ -149,9 +142,6 @@ def test_free_rings_depart_from_the_reduced_model_by_a_measured_amount():
 def test_a_tiny_hinge_stiffness_moves_the_barriers_a_tiny_amount():
     """Continuity in K: springs of K = 1e-8 hold each folded layer a little open, and contact then takes
     over from them; neither may pass for a layer's snap (it did once: a 5e-9 'barrier')."""
-    FIG12B = {"name": "fig12b", "kind": "energy", "n": 8,
-              "targets": [{"h1": 0.8, "h2": 0, "barrier": 6e-4}, {"h1": 0.6, "h2": 0, "barrier": 1e-3},
-                          {"h1": 0.4, "h2": 0, "barrier": 2e-3}]}
     t = cko.solve(FIG12B).tessellation
     soft = simulate(t, rings="free", hinge_stiffness=1e-8, robustness=False)
     assert soft.collapse_order == [0, 1, 2] and not soft.notes

@@ -20,18 +20,11 @@ import os
 import numpy as np
 
 from .plots import loglog_plot
-from .problems import FIG8A, surface_spec
+from .problems import FIG8A, FIG12A, FIG12B, SNAP_BACK, surface_spec
 from .records import Record, Section, median_time
 
 __all__ = ["simulation_section"]
 
-FIG12A = {"name": "fig12a", "kind": "energy", "n": 10,
-          "targets": [{"h1": 0.6, "h2": 0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0, "barrier": 5e-4}]}
-FIG12B = {"name": "fig12b", "kind": "energy", "n": 8,
-          "targets": [{"h1": 0.8, "h2": 0, "barrier": 6e-4}, {"h1": 0.6, "h2": 0, "barrier": 1e-3},
-                      {"h1": 0.4, "h2": 0, "barrier": 2e-3}]}
-SNAP_BACK = {"name": "snap-back-5x6", "kind": "energy", "n": 6,
-             "targets": [{"h1": 0.3 + 0.1 * i, "h2": 0, "barrier": 1e-4 * (1 + 0.5 * i)} for i in range(5)]}
 ENERGY_10X20 = {"name": "energy-10x20", "kind": "energy", "n": 20,
                 "targets": [{"h1": 0.3 + 0.05 * i, "h2": 0, "barrier": 1e-4 * (1 + 0.5 * i)} for i in range(10)]}
 

@@ -175,6 +175,7 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
     ds0 = min(c1 / 200.0, state.step_limit(tangent)) if ds is None else float(ds)
     ds, ds_min = ds0, ds0 * 1e-4
     end = float(np.sum(t.h2))
+    never_flat = int(np.sum(t.h2 > 0))                        # layers whose folded state is not flat
     rows = [state.row()]
     stop = f"{max_steps} steps"
     sign, contact, bifurcations, limit_points = 0, (), [], []
@@ -186,7 +187,7 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
                 raise PathError(f"the continuation stopped at height {rows[-1][0]:.6g}: Newton failed at the "
                                 f"smallest step {ds_min:.3g}")
         through = [int(i) for i in np.flatnonzero(state.layer_heights() < 0.0) if i not in state.contact]
-        if through and len(state.contact) + len(through) + int(np.sum(t.h2 > 0)) >= t.m:
+        if through and len(state.contact) + len(through) + never_flat >= t.m:
             state.undo()                                      # the last layer reached flat: the path is complete
             stop = "all layers folded"
             break
@@ -211,7 +212,7 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
                 rows.append(state.row())
         sign, contact = state.det_sign, tuple(state.contact)
         ds = min(ds * STEP_GROWTH, state.step_limit(tangent))
-        folded = len(state.contact) + int(np.sum(t.h2 > 0)) >= t.m
+        folded = len(state.contact) + never_flat >= t.m
         if folded and rows[-1][0] <= end + tol.SIMULATION_FORCE_RTOL * c1:
             stop = "all layers folded"
             break
@@ -222,6 +223,11 @@ def compression(model: NodalModel, *, rings="free", ds=None, max_steps=5000, max
     return EquilibriumPath(np.array(cols[0]), np.array(cols[1]), np.array(cols[2]), np.array(cols[4]),
                            np.array(cols[5]), np.array(cols[3]), stop, list(cols[6]), list(cols[7]), rings,
                            bifurcations, limit_points)
+
+
+def _parting(dh):
+    """The layers whose height changes ``dh`` are at least half the largest: those a branch point parts."""
+    return [int(i) for i in np.flatnonzero(np.abs(dh) > 0.5 * np.max(np.abs(dh)))]
 
 
 def _switch_branch(state, tangent, ds, max_newton):
@@ -264,21 +270,19 @@ def _switch_branch(state, tangent, ds, max_newton):
     state.restore(start)
     if not trials:
         return None
-    dh = trials[0][3]
-    if np.count_nonzero(np.abs(dh) > 0.5 * np.max(np.abs(dh))) < 2:
+    if len(_parting(trials[0][3])) < 2:
         return None                                           # one layer alone: no symmetry broken here
     energies = [e for e, *_ in trials]
     if len(trials) == 2 and abs(energies[0] - energies[1]) <= tol.SIMULATION_MIRROR_RTOL * max(map(abs, energies)):
         def first_down(trial):                                # the lowest layer that parts, going down first
-            dh = trial[3]
-            parting = np.flatnonzero(np.abs(dh) > 0.5 * np.max(np.abs(dh)))
-            return (0 if dh[parting[0]] < 0 else 1) if len(parting) else 0
+            parting = _parting(trial[3])
+            return (0 if trial[3][parting[0]] < 0 else 1) if parting else 0
         chosen = min(trials, key=first_down)
     else:
         chosen = min(trials, key=lambda trial: trial[0])
     state.restore(chosen[2])
     dh = chosen[3]
-    parting = [int(i) for i in np.flatnonzero(np.abs(dh) > 0.5 * np.max(np.abs(dh)))]
+    parting = _parting(dh)
     X = state.coords.positions(start[0], state.base)
     record = {"height": float(X[-1, 2] - X[0, 2]), "layers": parting,
               "first": int(parting[int(np.argmin(dh[parting]))]) if parting else None, "energies": energies}
@@ -288,72 +292,65 @@ def _switch_branch(state, tangent, ds, max_newton):
     return state.tangent(tangent), record                    # the determinant's sign along the new tangent
 
 
-def _limit_point(state, snapshot, tangent, ds, max_newton):
-    """The limit point of the top height between ``snapshot`` and the current point (``dH/ds = 0``), by
-    regula falsi on the step's arc length (:data:`LANDING_TRIES` at most); the state is left at the current
-    point.  The energy is stationary along the path there, so it is accurate to second order in the
-    location.  Returns ``{"height", "energy", "force", "tangent_z"}`` (``tangent_z``: how close to zero
-    the secant brought ``dH/ds``)."""
-    iz = state.iz
-    end = state.snapshot()
-    lo, f_lo, hi, f_hi = 0.0, tangent[iz], ds, _tangent_z(state, tangent)
-    best = (abs(f_hi), end)
+def _regula_falsi(state, snapshot, tangent, hi, f_lo, f_hi, value, limit, max_newton):
+    """A zero of ``value()`` (a number of the point ``state`` is at) along the step from ``snapshot``.
+
+    Regula falsi on the step's arc length, ``0`` at ``snapshot`` (value ``f_lo``) and ``hi`` at the current
+    point (value ``f_hi``), each trial a corrected step from ``snapshot``; :data:`LANDING_TRIES` at most,
+    fewer once ``|value| <= limit``.  The state is left at the point of smallest ``|value|`` found; returns
+    ``(its arc length, its |value|)``.
+    """
+    lo = 0.0
+    best = (abs(f_hi), hi, state.snapshot())
     for _ in range(LANDING_TRIES):
+        if best[0] <= limit or np.sign(f_lo) == np.sign(f_hi):
+            break
         trial = hi - f_hi * (hi - lo) / (f_hi - f_lo)
         state.restore(snapshot)
         if not state.step(tangent, trial, max_newton):
             break
-        f = _tangent_z(state, tangent)
+        f = value()
         if abs(f) < best[0]:
-            best = (abs(f), state.snapshot())
-        if abs(f) <= tol.SIMULATION_ARCLENGTH_RTOL:
-            break
-        if f * f_lo > 0:
-            lo, f_lo = trial, f
-        else:
+            best = (abs(f), trial, state.snapshot())
+        if np.sign(f) == np.sign(f_hi):
             hi, f_hi = trial, f
-    state.restore(best[1])
+        else:
+            lo, f_lo = trial, f
+    state.restore(best[2])
+    return best[1], best[0]
+
+
+def _limit_point(state, snapshot, tangent, ds, max_newton):
+    """The limit point of the top height between ``snapshot`` and the current point (``dH/ds = 0``, by
+    :func:`_regula_falsi`); the state is left at the current point.  The energy is stationary along the
+    path there, so it is accurate to second order in the location.  Returns ``{"height", "energy",
+    "force", "tangent_z"}`` (``tangent_z``: how close to zero the secant brought ``dH/ds``)."""
+    iz = state.iz
+    end = state.snapshot()
+
+    def tangent_z():                                          # the top's component of the unit tangent
+        return float(state.tangent(tangent)[iz])
+
+    _, residual = _regula_falsi(state, snapshot, tangent, ds, tangent[iz], tangent_z(), tangent_z,
+                                tol.SIMULATION_ARCLENGTH_RTOL, max_newton)
     e, g, _ = state.evaluate(state.y, hessian=False)
     X = state.coords.positions(state.y, state.base)
     point = {"height": float(X[-1, 2] - X[0, 2]), "energy": float(e),
-             "force": float(state.model.c_ref * (g + state.C.T @ state.lam)[iz]), "tangent_z": float(best[0])}
+             "force": float(state.model.c_ref * (g + state.C.T @ state.lam)[iz]), "tangent_z": float(residual)}
     state.restore(end)
     return point
 
 
-def _tangent_z(state, previous):
-    """The top height's component of the unit tangent at the current point."""
-    return float(state.tangent(previous)[state.iz])
-
-
 def _land(state, snapshot, tangent, ds, layers, max_newton):
-    """Redo the step from ``snapshot`` with the arc length at which ``layers`` reach flat (regula falsi on
-    their lowest height, :data:`LANDING_TRIES` at most), so that holding them flat then moves the point
-    by little.  Returns the arc length of the point ``state`` is left at."""
+    """Redo the step from ``snapshot`` with the arc length at which ``layers`` reach flat (:func:`_regula_falsi`
+    on their lowest height), so that holding them flat then moves the point by little.  Returns the arc
+    length of the point ``state`` is left at."""
     def lowest():
         return float(np.min(state.layer_heights()[layers]))
 
-    limit = tol.SIMULATION_LANDING_RTOL * state.model.c_ref
-    lo, h_lo, hi, h_hi = 0.0, float(np.min(snapshot[3][layers])), ds, lowest()
-    at = ds
-    for _ in range(LANDING_TRIES):
-        if abs(h_hi) <= limit or h_lo <= h_hi:
-            break
-        trial = hi - h_hi * (hi - lo) / (h_hi - h_lo)
-        state.restore(snapshot)
-        if not state.step(tangent, trial, max_newton):
-            break
-        at, h = trial, lowest()
-        if abs(h) <= limit:
-            return at
-        if h < 0.0:
-            hi, h_hi = trial, h
-        else:
-            lo, h_lo = trial, h
-    if at != hi:                                              # back to the through point the search kept
-        state.restore(snapshot)
-        state.step(tangent, hi, max_newton)
-    return hi
+    at, _ = _regula_falsi(state, snapshot, tangent, ds, float(np.min(snapshot[3][layers])), lowest(), lowest,
+                          tol.SIMULATION_LANDING_RTOL * state.model.c_ref, max_newton)
+    return at
 
 
 class _State:
@@ -418,10 +415,10 @@ class _State:
     def evaluate(self, y, hessian=True):
         """``(energy, gradient, sparse Hessian or None)`` at ``y``; the last evaluation is kept (the converged
         point's serves the tangent and the row)."""
-        if self._last is not None and self._last[0] is y and (self._last[2][2] is not None or not hessian):
-            return self._last[2]
+        if self._last is not None and self._last[0] is y and (self._last[1][2] is not None or not hessian):
+            return self._last[1]
         out = self.coords.energy(y, self.base, hessian=hessian)
-        self._last = (y, hessian, out)
+        self._last = (y, out)
         return out
 
     def _bordered(self, H, w):
