@@ -10,13 +10,30 @@ height with ``S_i(h) = S``; the last layer closes the height, ``h_m = z2 - z_m``
 over the whole range of ``S``, vectorised over all trial values at once, and
 every sign change is polished: each is an exact developable design.
 
+The scans only bracket, and they need the radius at many heights on the way
+up: they read it off :class:`ScanGenerator`, a cubic interpolation of the
+surface's own samples (the exact radius at ``GENERATOR_SAMPLES`` heights),
+which costs a few operations per height whatever the surface (an implicit
+surface costs a bracketed root per height) and is within ~1e-13 of the radius
+on a smooth generator.  The polish is Newton's method on the full system in
+the interior ring heights and ``S``: each layer's angle sum depends on its two
+rings and on ``S`` only, so the Jacobian is bidiagonal with a last column, and
+one forward recurrence solves each step.  It runs on the scan generator first,
+then with the exact radius, so every design it returns has its rings on the
+surface and (3.9) to rounding.  A march is ``m - 1`` layers in sequence; how
+the solver keeps to about three of them (the edges of the feasible windows
+halved on one layer, each layer's scan stopped at its first sign change):
+``docs/model.md``, "Reduction 2", "Cost".
+
 Everything runs in the design's natural length unit (an exact rescaling, see
 :mod:`cko.design.nondevelopable`): the finite-difference steps and floors of
-:func:`_newton_polish` and the least-squares search are then relative to the
+:func:`_newton_rings` and the least-squares search are then relative to the
 design's size, and the result does not depend on the spec's length unit.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -27,7 +44,9 @@ from ..model.unit import alpha_and_convexity
 from .nondevelopable import (_solve_nondevelopable, check_tessellation_layers, layer_geometry, natural_exponent,
                              scale_tessellation, scaled_surface, tessellation_from_rings)
 
-__all__ = ["angle_sum", "shooting_residual", "solve_developable", "S_SCAN", "H_SCAN", "EDGE_BISECTIONS"]
+__all__ = ["angle_sum", "shooting_residual", "solve_developable", "ScanGenerator", "S_SCAN", "H_SCAN",
+           "EDGE_BISECTIONS", "EDGE_ROUND_BISECTIONS", "EDGE_MARCHED_ROUNDS", "EDGE_STENCIL",
+           "EDGE_LAYER_ROUND_BISECTIONS", "NEWTON_ITERATIONS"]
 
 #: Trial angle sums scanned for sign changes of the shooting residual.
 S_SCAN = 256
@@ -35,18 +54,84 @@ S_SCAN = 256
 #: scan's widest spacing (~0.08 rad) / 2**30 ~ 1e-10 rad, far below any
 #: window holding a root.
 EDGE_BISECTIONS = 30
+#: Halvings of one marched round of the edge search: the ``2**5 - 1`` midpoints they can visit are
+#: marched at once (30 halvings: 6 marches instead of 30, where they cannot be judged on one layer).
+EDGE_ROUND_BISECTIONS = 5
+#: Rounds of an edge's halvings marched, at most, before the rest is decided on one layer.
+EDGE_MARCHED_ROUNDS = 2
+#: Marched points, at most, whose rings the one-layer halvings interpolate (a quintic on a smooth piece).
+EDGE_STENCIL = 6
+#: Halvings replayed on one evaluation of the last layer, where a bracket's ends part (``2**8 - 1`` points
+#: each: one angle sum a point; a layer between is scanned, ``2**5 - 1`` points a round).
+EDGE_LAYER_ROUND_BISECTIONS = 8
 #: Heights scanned per layer and trial to bracket the first root of ``S_i(h) = S``.
 H_SCAN = 48
+#: The scanned heights as fractions of the height left, dense near ``h = 0`` where ``S_i`` varies fastest.
+_H_FRACTIONS = np.linspace(0.0, 1.0, H_SCAN + 1)[1:] ** 2
+#: Iterations of the Newton polish, at most, on each generator (the scan's, then the exact one).
+NEWTON_ITERATIONS = 30
+
+
+class ScanGenerator:
+    """The generator ``rho = R(z)`` the scans read: cubic interpolation of equally spaced samples.
+
+    Parameters
+    ----------
+    z1, z2 : float
+        Heights of the first and the last sample (length units).
+    R : (N,) array, ``N >= 4``
+        Radii at ``N`` equally spaced heights from ``z1`` to ``z2`` (length units), as
+        :meth:`~cko.design.surface.TargetSurface.samples` gives them.
+
+    Notes
+    -----
+    ``radius(z)`` is the cubic through the four samples around ``z`` (the end cells use the four
+    end samples; each cell's cubic kept as powers of its coordinate, for Horner's rule): the
+    samples at the samples (to rounding), within ``(3/128) dz^4 max|R''''|`` between them
+    (``dz = (z2 - z1) / (N - 1)``: ~1e-16 of the radius for the figure 10 surfaces).  Like a
+    :class:`~cko.design.surface.TargetSurface` it has ``z1``, ``z2`` and a vectorised ``radius``;
+    its cost per height is a few operations.  ``radii`` holds the samples.
+    """
+
+    def __init__(self, z1, z2, R):
+        self.z1, self.z2 = float(z1), float(z2)
+        self.radii = np.asarray(R, float)
+        self._per_spacing = (self.radii.size - 1) / (self.z2 - self.z1)
+        # the cubic of cell k (nodes k - 1 .. k + 2) in t = (z - z_k) / dz, cells 1 .. N - 3, as powers of t
+        r0, r1, r2, r3 = (self.radii[j:self.radii.size - 3 + j] for j in range(4))
+        self._cubics = c = np.empty((4, self.radii.size))
+        c[:, [0, -2, -1]] = np.nan
+        c[0, 1:-2] = r1
+        np.subtract(r2, (2.0 * r0 + 3.0 * r1 + r3) / 6.0, out=c[1, 1:-2])
+        np.subtract((r0 + r2) / 2.0, r1, out=c[2, 1:-2])
+        np.add((r3 - r0) / 6.0, (r1 - r2) / 2.0, out=c[3, 1:-2])
+
+    def radius(self, z):
+        """The interpolated ``R(z)`` (length units), elementwise; NaN where ``z`` is NaN."""
+        u = (np.asarray(z, float) - self.z1) * self._per_spacing
+        k = np.fmin(np.fmax(np.floor(u), 1.0), self.radii.size - 3.0)     # NaN -> cell 1, and t NaN
+        t = u - k
+        i = k.astype(np.intp)
+        c = self._cubics
+        return ((c[3, i] * t + c[2, i]) * t + c[1, i]) * t + c[0, i]
+
+
+def _scan_generator(surface, e):
+    """The :class:`ScanGenerator` of ``surface``'s samples in the natural length unit ``2**e`` (exact scaling)."""
+    R, _ = surface.samples()
+    return ScanGenerator(math.ldexp(surface.z1, -e), math.ldexp(surface.z2, -e), np.ldexp(R, -e))
 
 
 def angle_sum(n, surface, z0, R0, h):
     """``alpha + beta`` (rad) of the layer from ring ``(z0, R0)`` with height ``h``, h2 = 0.
 
     Elementwise over broadcast arrays; NaN where the layer is infeasible (no
-    cell, non-convex cell, negative twist).
+    cell, non-convex cell, negative twist).  ``surface``: anything with a
+    vectorised ``radius`` (a :class:`~cko.design.surface.TargetSurface` or a
+    :class:`ScanGenerator`).  The scans' form, :func:`_flat_angle_sum`.
     """
     z0, R0, h = np.broadcast_arrays(*(np.asarray(x, float) for x in (z0, R0, h)))
-    return np.where(h > 0, _layer_angle_sum(n, R0, surface.radius(z0 + h), h), np.nan)
+    return np.where(h > 0, _flat_angle_sum(n, R0, surface.radius(z0 + h), h), np.nan)
 
 
 def _layer_angle_sum(n, R0, R1, h):
@@ -61,53 +146,168 @@ def _layer_angle_sum(n, R0, R1, h):
     return np.where(ok, alpha + g["beta"], np.nan)
 
 
-def _first_height(n, surface, z0, R0, S, approx=False):
-    """First ``h`` in ``(0, z2 - z0]`` with ``S_i(h) = S``, elementwise.
+def _flat_angle_sum(n, R0, R1, h):
+    """:func:`_layer_angle_sum` in the fewest operations, for the scans: ``alpha + beta`` (rad), NaN where
+    infeasible, from the flat cell's vertices.
+
+    Reduction 1 gives ``x = cos(phi1 + pi/n) = h^2 / (4 R0 R1 cos(pi/n))``
+    (``lambda = sin(phi1 + pi/n)``; on the wall, ``phi1 < 0`` by at most
+    ``ANGLE_ATOL``, ``phi1 = 0``), ``c^2 = h^2 + (R0 - R1)^2 + 2 R0 R1 (1 -
+    cos phi1)`` and ``cos(beta) = (R0 sin(pi/n) - lambda R1) / c``.  In the
+    flat cell ``B1 = 0``, ``B2 = (b, 0)``, ``A1 = c (cos beta, sin beta)``
+    (``b = 2 R0 sin(pi/n)``, ``a = 2 R1 sin(pi/n)``); ``A2`` is at ``c`` from
+    ``B2`` and ``a`` from ``A1``, beyond the valley crease ``B2 A1``, at the
+    angle ``g`` of the triangle ``A1 B2 A2`` (``2 c d cos g = c^2 + d^2 -
+    a^2``, ``2 c d sin g = 4 area``).  The angle sum is ``pi`` less the turn
+    from ``B1 A1`` to ``B2 A2``: one ``atan2``, four square roots, no other
+    transcendental.  Convex: ``0 < beta < pi``, the triangle exists
+    (``area > 0``), ``A2`` above ``B1 B2`` (``alpha < pi``) and a left turn
+    at ``A1``.  The valley length and Heron's factors are formed as in
+    :func:`~cko.model.unit.alpha_and_convexity`.  Arrays of one shape.
+    """
+    sn, cn = math.sin(math.pi / n), math.cos(math.pi / n)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        RR = R0 * R1
+        x = h * h / ((4.0 * cn) * RR)
+        xc = np.minimum(x, cn)                                            # phi1 < 0 (at most ANGLE_ATOL): 0
+        lam = np.sqrt((1.0 - xc) * (1.0 + xc))
+        c = np.sqrt(h * h + (R0 - R1) ** 2 + 2.0 * RR * (1.0 - (xc * cn + lam * sn)))
+        cosb = (R0 * sn - lam * R1) / c
+        sinb = np.sqrt((1.0 - cosb) * (1.0 + cosb))
+        b, a = (2.0 * sn) * R0, (2.0 * sn) * R1
+        s2 = 2.0 * b * c * (1.0 - cosb)                                   # 4 b c sin^2(beta / 2)
+        d2 = (b - c) ** 2 + s2                                            # valley crease squared (2.1)
+        area4 = np.sqrt(((a + b) * (a - b + 2.0 * c) - s2) * ((b - a) * (b + a - 2.0 * c) + s2))
+        cos_g = c * c + d2 - a * a
+        ex, ey = c * cosb - b, c * sinb                                   # B2 -> A1
+        ux, uy = cos_g * ex + area4 * ey, cos_g * ey - area4 * ex         # B2 -> A2, times 2 d^2
+        turn_sin, turn_cos = cosb * uy - sinb * ux, cosb * ux + sinb * uy
+        ok = ((x <= math.cos(math.pi / n - tol.ANGLE_ATOL)) & (np.abs(cosb) < 1.0) & (area4 > 0.0) & (uy > 0.0)
+              & (2.0 * d2 * b * sinb > turn_sin))
+        return np.where(ok, np.pi - np.arctan2(turn_sin, turn_cos), np.nan)
+
+
+def _sign_change(V):
+    """Mask ``(k, H - 1)``: ``V`` changes sign (or touches 0) between neighbouring finite columns."""
+    return np.isfinite(V[:, :-1]) & np.isfinite(V[:, 1:]) & (V[:, :-1] * V[:, 1:] <= 0)
+
+
+def _scan_values(n, surface, z0, S, span, first=H_SCAN, kernel=None):
+    """``S_i(H) - S`` (rad) at the scanned heights ``H = span * _H_FRACTIONS`` (rows x :data:`H_SCAN`) of the
+    layers from the rings at ``z0`` (``span = z2 - z0 > 0``), its sign changes (:func:`_sign_change`) and the
+    rings' radii ``R(z0)``.  ``kernel``: the angle sum of rings and heights, :func:`_flat_angle_sum` by default.
+
+    Rows that share one bottom ring (the first layer of every trial) share
+    its angle sums: computed once.  Otherwise only the ``first`` columns are
+    computed first, the rest only for the rows without a sign change there:
+    what the first sign change needs.  Entries not computed are NaN.
+    """
+    kernel = kernel or _flat_angle_sum
+    if np.all(z0 == z0[0]):
+        H = span[0] * _H_FRACTIONS
+        R = surface.radius(np.concatenate([z0[:1], z0[0] + H]))
+        V = kernel(n, np.full(H_SCAN, R[0]), R[1:], H)[None, :] - S[:, None]
+        return V, _sign_change(V), np.full(z0.size, R[0])
+    V = np.full((z0.size, H_SCAN), np.nan)
+    H = span[:, None] * _H_FRACTIONS[:first]
+    R = surface.radius(np.concatenate([z0, (z0[:, None] + H).ravel()]))
+    R0 = R[:z0.size]
+    V[:, :first] = kernel(n, R0[:, None], R[z0.size:].reshape(H.shape), H) - S[:, None]
+    change = _sign_change(V[:, :first])                # the first columns' changes: argmax as on all
+    if first < H_SCAN:
+        rest = np.flatnonzero(~change.any(axis=1))
+        if rest.size:
+            H = span[rest, None] * _H_FRACTIONS[first:]
+            V[rest, first:] = kernel(n, R0[rest, None], surface.radius(z0[rest, None] + H), H) - S[rest, None]
+            change = _sign_change(V)
+    return V, change, R0
+
+
+def _first_height(n, surface, z0, S, approx=False, previous=None):
+    """First ``h`` in ``(0, z2 - z0]`` with ``S_i(h) = S``, elementwise, for the layers from the rings at ``z0``.
 
     The heights are scanned (dense near ``h = 0``, where ``S_i`` varies
     fastest); the first sign change is polished by the bracketed solver, or,
     with ``approx=True`` (bracketing scans only), linearly interpolated in its
-    cell.  Returns ``(h, overshoot)``: ``h`` is NaN where there is no root;
+    cell.  ``previous`` (the height of each row's layer below) only says how
+    far up the scan is likely to go (to twice the tallest, in a first pass):
+    the first sign change is the same.  The angle sums:
+    :func:`_flat_angle_sum` for the approximate scans,
+    :func:`_layer_angle_sum` for the exact ones.
+    Returns ``(h, overshoot, cell)``: ``h`` is NaN where there is no root;
     ``overshoot`` is ``S_i(z2 - z0) - S`` where the layer would need to be
-    taller than the height left (``S_i > S`` all the way up), NaN elsewhere.
+    taller than the height left (``S_i > S`` all the way up), NaN elsewhere;
+    ``cell`` the scan cell of the root (-1 where none).
     """
     span = surface.z2 - z0
-    t = np.linspace(0.0, 1.0, H_SCAN + 1)[1:] ** 2
-    H = span[:, None] * t[None, :]
-    V = angle_sum(n, surface, z0[:, None], R0[:, None], H) - S[:, None]
-    change = np.isfinite(V[:, :-1]) & np.isfinite(V[:, 1:]) & (V[:, :-1] * V[:, 1:] <= 0)
-    has = change.any(axis=1) & (span > 0)
-    out = np.full(S.shape, np.nan)
+    out, over = np.full(S.shape, np.nan), np.full(S.shape, np.nan)
+    cell = np.full(S.shape, -1, np.intp)
+    live = np.flatnonzero(span > 0)                 # no layer where no height is left
+    if live.size < span.size:
+        if live.size:
+            out[live], over[live], cell[live] = _first_height(n, surface, z0[live], S[live], approx,
+                                                              None if previous is None else previous[live])
+        return out, over, cell
+    first = H_SCAN
+    if previous is not None:
+        tallest = float(np.max(previous / span))
+        if tallest < 0.5:
+            first = min(H_SCAN, math.ceil(H_SCAN * math.sqrt(2.0 * tallest)) + 1)
+    kernel = _flat_angle_sum if approx else _layer_angle_sum
+    V, change, R0 = _scan_values(n, surface, z0, S, span, first, kernel)
+    has = change.any(axis=1)
     if np.any(has):
-        rows = np.nonzero(has)[0]
-        j = np.argmax(change[has], axis=1)
+        rows = np.flatnonzero(has)
+        j = cell[rows] = np.argmax(change[rows], axis=1)
+        lo, hi = span[rows] * _H_FRACTIONS[j], span[rows] * _H_FRACTIONS[j + 1]
         if approx:
             v0, v1 = V[rows, j], V[rows, j + 1]
-            w = np.where(v0 != v1, v0 / (v0 - v1), 0.5)
-            out[rows] = H[rows, j] + w * (H[rows, j + 1] - H[rows, j])
+            out[rows] = lo + np.where(v0 != v1, v0 / (v0 - v1), 0.5) * (hi - lo)
         else:
-            f = lambda h, z, R, s: angle_sum(n, surface, z, R, h) - s  # noqa: E731
-            out[rows] = bracketed_root(f, H[rows, j], H[rows, j + 1], args=(z0[rows], R0[rows], S[rows]))
-    over = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
-    return out, np.where(over, V[:, -1], np.nan)
+            f = lambda h, z, R, s: np.where(h > 0, kernel(n, R, surface.radius(z + h), h), np.nan) - s  # noqa: E731
+            out[rows] = bracketed_root(f, lo, hi, args=(z0[rows], R0[rows], S[rows]))
+    if not np.all(has):
+        up = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
+        over[up] = V[up, -1]
+    return out, over, cell
 
 
 def _march(n, surface, m, S, approx=False):
-    """Ring heights ``(len(S), m + 1)`` for trial sums ``S`` (last ring at z2), and the
-    overshoot residual of the first layer that needs more height than is left."""
+    """Ring heights ``(len(S), m + 1)`` for trial sums ``S`` (last ring at z2), the overshoot residual of the
+    first layer that needs more height than is left, and each layer's scan cell ``(len(S), m - 1)`` (-1
+    where it has no root).
+
+    Only the trials still standing are marched on, each layer's scan guided
+    by the layer below (:func:`_first_height`)."""
     S = np.atleast_1d(np.asarray(S, float))
     z = np.full((S.size, m + 1), np.nan)
     z[:, 0] = surface.z1
     over = np.full(S.size, np.nan)
+    cells = np.full((S.size, m - 1), -1, np.intp)
+    rows, below = np.arange(S.size), None
     for i in range(m - 1):
-        ok = np.isfinite(z[:, i])
-        h = np.full(S.size, np.nan)
-        if np.any(ok):
-            h[ok], o = _first_height(n, surface, z[ok, i], surface.radius(z[ok, i]), S[ok], approx=approx)
-            over[ok] = np.where(np.isnan(over[ok]), o, over[ok])
-        z[:, i + 1] = z[:, i] + h
+        if rows.size == 0:
+            break
+        z0 = z[rows, i]
+        h, over[rows], cells[rows, i] = _first_height(n, surface, z0, S[rows], approx, below)
+        z[rows, i + 1] = z0 + h
+        up = np.isfinite(h)
+        rows, below = rows[up], h[up]
     z[:, m] = np.where(np.isfinite(z[:, m - 1]) & (z[:, m - 1] < surface.z2), surface.z2, np.nan)
-    return z, over
+    return z, over, cells
+
+
+def _shoot(n, surface, m, S, approx=False):
+    """:func:`shooting_residual` ``G(S)``, the ring heights ``(len(S), m + 1)`` and the scan cells
+    ``(len(S), m - 1)`` of its march (:func:`_march`)."""
+    z, over, cells = _march(n, surface, m, S, approx=approx)
+    last = np.flatnonzero(np.isfinite(z[:, m]))
+    G = np.where(np.isfinite(over), over, np.nan)
+    if last.size:
+        R = surface.radius(z[last, m - 1:].ravel()).reshape(-1, 2)
+        G[last] = (_flat_angle_sum if approx else _layer_angle_sum)(n, R[:, 0], R[:, 1], z[last, m] - z[last, m - 1]) \
+            - np.atleast_1d(S)[last]
+    return G, z, cells
 
 
 def shooting_residual(n, surface, m, S, approx=False):
@@ -118,39 +318,293 @@ def shooting_residual(n, surface, m, S, approx=False):
     layer's (positive) residual at the height left, so the residual keeps its
     sign across the edge of the feasible set.  NaN where infeasible otherwise.
     """
-    z, over = _march(n, surface, m, S, approx=approx)
-    last = np.isfinite(z[:, m])
-    G = np.where(np.isfinite(over), over, np.nan)
-    if np.any(last):
-        G[last] = angle_sum(n, surface, z[last, m - 1], surface.radius(z[last, m - 1]),
-                            z[last, m] - z[last, m - 1]) - np.atleast_1d(S)[last]
-    return G
+    return _shoot(n, surface, m, S, approx)[0]
 
 
-def _refine_window_edges(n, surface, m, S, G):
-    """Add to the scan ``(S, G)`` the edge points of every feasible window of ``S``.
+def _refine_window_edges(n, surface, m, scan, starts):
+    """Add to the scan ``(S, G, Z, C)`` (trial sums, residuals, ring heights, scan cells) the edge points of
+    every feasible window of ``S``; also march the trial sums ``starts`` (the returned ``(G, Z, C)``).
 
     ``G`` is NaN where the shooting is infeasible; a window of finite ``G``
     narrower than the scan's spacing may hold a sign change between its edge
     and its first sample (figure 10(c) cone with 2 layers of 4 cells: the
     window is 0.065 rad wide).  Each feasible/infeasible transition of the
-    scan is bisected (all at once, :data:`EDGE_BISECTIONS` halvings) and the
-    finite end point is inserted, so every sign change inside a window is
-    bracketed by finite samples.
+    scan is bisected (all at once, :data:`EDGE_BISECTIONS` halvings,
+    :func:`_window_edges`) and the finite end point is inserted, with its
+    march, so every sign change inside a window is bracketed by finite
+    samples.  ``starts`` ride along with the edges' last march.
     """
+    S, G = scan[:2]
     fin = np.isfinite(G)
     k = np.nonzero(fin[:-1] != fin[1:])[0]
     if k.size == 0:
-        return S, G
-    lo, hi, fin_lo = S[k].copy(), S[k + 1].copy(), fin[k]
-    for _ in range(EDGE_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        same = np.isfinite(shooting_residual(n, surface, m, mid, approx=True)) == fin_lo
-        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-    edge = np.where(fin_lo, lo, hi)
-    Ge = shooting_residual(n, surface, m, edge, approx=True)
-    order = np.argsort(np.concatenate([S, edge]), kind="stable")
-    return np.concatenate([S, edge])[order], np.concatenate([G, Ge])[order]
+        return scan, _shoot(n, surface, m, starts, approx=True)
+    edges, marched = _window_edges(n, surface, m, scan, k, starts)
+    order = np.argsort(np.concatenate([S, edges[0]]), kind="stable")
+    return tuple(np.concatenate([x, y])[order] for x, y in zip(scan, edges)), marched
+
+
+def _window_edges(n, surface, m, scan, k, starts):
+    """The finite ends ``(S, G, Z, C)`` after :data:`EDGE_BISECTIONS` halvings of the transitions ``k``
+    (between ``S[k]`` and ``S[k + 1]``) of the scan ``(S, G, Z, C)``, and the march ``(G, Z, C)`` of ``starts``.
+
+    A bracket whose ends lie on one smooth piece of the march (the same scan
+    cells below the layer ``d`` where they part; any bracket when that is the
+    first layer, every trial's) has its halvings decided on that one layer
+    (:func:`_halvings_on_one_layer`); one march of those final brackets' ends
+    checks that they still part, and gives the edges' marches.  The others
+    first have rounds of :data:`EDGE_ROUND_BISECTIONS` halvings marched (at
+    most :data:`EDGE_MARCHED_ROUNDS`), every midpoint a round can visit at
+    once, the halvings replayed on them (:func:`_marched_round`): the same
+    points and brackets as one halving per march.  What is still undecided
+    is marched round by round to the end (:func:`_marched_halvings`).  With
+    one transition in a bracket (what the scan's resolution stands for), a
+    final bracket that still parts is the one of one march per halving: a
+    wrong turn on the way would have left the transition behind.
+    """
+    fin_lo = np.isfinite(scan[1][k])
+    ends = [np.stack([x[k], x[k + 1]], axis=1) for x in scan]          # (S, G, Z, C) of the brackets' ends
+    level = np.zeros(k.size, np.intp)
+    final = np.full((k.size, 2), np.nan)
+    for rnd in range(EDGE_MARCHED_ROUNDS + 1):
+        todo = np.flatnonzero(np.isnan(final[:, 0]))
+        if todo.size == 0:
+            break
+        if rnd == 0:
+            marched, a = [x[todo] for x in ends], np.zeros(todo.size, np.intp)
+        else:
+            marched, a = _marched_round(n, surface, m, [x[todo] for x in ends], fin_lo[todo], EDGE_ROUND_BISECTIONS)
+            r = np.arange(todo.size)[:, None]
+            for x, y in zip(ends, marched):
+                x[todo] = y[r, np.stack([a, a + 1], axis=1)]
+            level[todo] += EDGE_ROUND_BISECTIONS
+        u, lo, hi = _halvings_on_one_layer(n, surface, m, marched, a, fin_lo[todo], EDGE_BISECTIONS - level[todo])
+        final[todo[u]] = np.stack([lo, hi], axis=1)
+    out = [np.empty(k.size), np.empty(k.size), np.empty((k.size, m + 1)), np.empty((k.size, m - 1), np.intp)]
+    judged = np.flatnonzero(np.isfinite(final[:, 0]))
+    G, Z, C = _shoot(n, surface, m, np.concatenate([final[judged].T.ravel(), starts]), approx=True)
+    marched_starts = (G[2 * judged.size:], Z[2 * judged.size:], C[2 * judged.size:])
+    fin = np.isfinite(G[:2 * judged.size]).reshape(2, judged.size)
+    parted = (fin[0] == fin_lo[judged]) & (fin[1] != fin_lo[judged])
+    pick = np.where(fin_lo[judged], 0, judged.size) + np.arange(judged.size)
+    for x, y in zip(out, (final[judged, np.where(fin_lo[judged], 0, 1)], G[pick], Z[pick], C[pick])):
+        x[judged] = y
+    final[judged[~parted]] = np.nan
+    for lv in np.unique(level[np.isnan(final[:, 0])]):          # marched to the end, from where they are
+        u = np.flatnonzero(np.isnan(final[:, 0]) & (level == lv))
+        lo, hi = _marched_halvings(n, surface, m, ends[0][u, 0], ends[0][u, 1], fin_lo[u], EDGE_BISECTIONS - lv)
+        edge = np.where(fin_lo[u], lo, hi)
+        for x, y in zip(out, (edge,) + _shoot(n, surface, m, edge, approx=True)):
+            x[u] = y
+    return tuple(out), marched_starts
+
+
+def _marched_round(n, surface, m, ends, fin_lo, b):
+    """One round of ``b`` halvings of the brackets with ends ``ends = (S, G, Z, C)`` (each ``(k, 2, ...)``):
+    ``(marched, a)``, the ``(S, G, Z, C)`` of all ``2**b + 1`` points it can visit (:func:`_halving_points`,
+    the inner ones marched at once) and the index of the bracket ``[a, a + 1]`` it leaves."""
+    points = _halving_points(ends[0][:, 0], ends[0][:, 1], b)
+    inner = _shoot(n, surface, m, points[:, 1:-1].ravel(), approx=True)
+    marched = [points] + [np.concatenate([e[:, :1], x.reshape((points.shape[0], -1) + x.shape[1:]), e[:, 1:]], axis=1)
+                          for e, x in zip(ends[1:], inner)]
+    return marched, _replay_halvings(np.isfinite(marched[1][:, 1:-1]) == fin_lo[:, None], b)[0]
+
+
+def _replay_halvings(same, b):
+    """Indices ``(a, c)`` into ``2**b + 1`` points (:func:`_halving_points`) of the bracket left by ``b``
+    halvings, ``same`` ``(k, 2**b - 1)`` saying at which inner points the end ``a`` stays."""
+    rows = np.arange(same.shape[0])
+    a, c = np.zeros(same.shape[0], np.intp), np.full(same.shape[0], 2 ** b)
+    for _ in range(b):
+        mid = (a + c) // 2
+        keep = same[rows, mid - 1]
+        a, c = np.where(keep, mid, a), np.where(keep, c, mid)
+    return a, c
+
+
+def _halving_points(lo, hi, b):
+    """Every point ``b`` successive halvings of the brackets ``[lo, hi]`` can visit, in order, ends included:
+    ``(len(lo), 2**b + 1)``, each the midpoint ``0.5 * (left + right)`` of its two neighbours one level up,
+    as a halving computes it."""
+    points = np.stack([lo, hi], axis=1)
+    for _ in range(b):
+        finer = np.empty((points.shape[0], 2 * points.shape[1] - 1))
+        finer[:, ::2] = points
+        finer[:, 1::2] = 0.5 * (points[:, :-1] + points[:, 1:])
+        points = finer
+    return points
+
+
+def _marched_halvings(n, surface, m, lo, hi, fin_lo, halvings):
+    """``(lo, hi)`` after ``halvings`` halvings of transitions between a finite and an infeasible shooting
+    residual (``fin_lo``: whether ``lo``'s is finite), :data:`EDGE_ROUND_BISECTIONS` per march."""
+    done = 0
+    while done < halvings:
+        b = min(EDGE_ROUND_BISECTIONS, halvings - done)
+        points = _halving_points(lo, hi, b)
+        inner = points[:, 1:-1]
+        fin = np.isfinite(shooting_residual(n, surface, m, inner.ravel(), approx=True)).reshape(inner.shape)
+        a, c = _replay_halvings(fin == fin_lo[:, None], b)
+        rows = np.arange(lo.size)
+        lo, hi, done = points[rows, a], points[rows, c], done + b
+    return lo, hi
+
+
+def _halvings_on_one_layer(n, surface, m, marched, a, fin_lo, halvings):
+    """``(u, lo, hi)``: the brackets ``u`` (indices) halved ``halvings`` more times on one layer, and their ends.
+
+    ``marched = (S, G, Z, C)`` holds marched points (rows of brackets), the
+    bracket between points ``a`` and ``a + 1``.  ``d`` is the layer where the
+    infeasible end's march stops (the last layer where it has every ring); a
+    point is judged feasible where layer ``d`` has a first root or an
+    overshoot (:func:`_first_height`), or, for the last layer, closes the
+    height (:func:`_layer_feasible`), with its bottom ring ``z_d``: ``z1`` for
+    the first layer, else read off the polynomial through up to
+    :data:`EDGE_STENCIL` marched points on the bracket's smooth piece (the
+    same scan cells below layer ``d``: ``z_d`` is smooth in ``S`` there, and
+    kinked where a root crosses a scanned height; barycentric form,
+    :func:`_barycentric_weights`).  Brackets with fewer than
+    four such points are not halved.  :data:`EDGE_LAYER_ROUND_BISECTIONS`
+    halvings are replayed on one evaluation of the last layer (one angle sum
+    a point), :data:`EDGE_ROUND_BISECTIONS` on one of a layer between (a scan
+    a point; :func:`_one_layer_rounds`); the first layer's angle sums are
+    every trial's (:func:`_first_layer_halvings`).  ``halvings``: the same
+    count for every bracket.
+    """
+    P, _, Z, C = marched
+    rows = np.arange(a.size)
+    bad = np.where(fin_lo, a + 1, a)                               # the infeasible end
+    rings = np.isfinite(Z[rows, bad])                              # (k, m + 1)
+    d = np.where(rings.all(axis=1), m - 1, np.argmin(rings, axis=1) - 1)
+    nodes = np.array([_smooth_stencil(C[r, :, :d[r]], Z[r, :, d[r]], a[r]) for r in rows], np.intp)
+    nodes = nodes.reshape(-1, EDGE_STENCIL)
+    halvings = int(np.max(halvings))                               # one count for all: the same rounds
+    u = np.flatnonzero((d == 0) | (nodes[:, 3] >= 0)) if halvings > 0 else np.empty(0, np.intp)
+    if u.size == 0:
+        return u, np.empty(0), np.empty(0)
+    lo, hi = P[u, a[u]], P[u, a[u] + 1]
+    first = np.flatnonzero(d[u] == 0)
+    if first.size:
+        lo[first], hi[first] = _first_layer_halvings(n, surface, lo[first], hi[first], fin_lo[u[first]], halvings)
+    for cheap in (True, False):                 # the last layer costs one angle sum a point, another a scan
+        g = np.flatnonzero((d[u] > 0) & ((d[u] == m - 1) == cheap))
+        if g.size:
+            v = u[g]
+            lo[g], hi[g] = _one_layer_rounds(n, surface, m, [x[v] for x in marched], a[v], nodes[v], d[v],
+                                             fin_lo[v], halvings, EDGE_LAYER_ROUND_BISECTIONS if cheap
+                                             else EDGE_ROUND_BISECTIONS)
+    return u, lo, hi
+
+
+def _first_layer_halvings(n, surface, lo, hi, fin_lo, halvings):
+    """The brackets ``[lo, hi]`` after ``halvings`` halvings judged on the first layer: ``(lo, hi)``.
+
+    Its bottom ring is every trial's, so are its scanned angle sums ``s``
+    (one evaluation); a trial ``S`` passes where ``s - S`` changes sign
+    between neighbouring finite heights, or all are finite and above it
+    (the overshoot), as in :func:`_first_height`: a union of closed
+    intervals with ends among the ``s``.  With one of those ends inside a
+    bracket, each halving compares its midpoint with it; else each judges
+    its midpoint on the ``s``.
+    """
+    s = _scan_values(n, surface, np.array([surface.z1]), np.zeros(1), np.array([surface.z2 - surface.z1]))[0][0]
+    paired = np.isfinite(s) & (np.isfinite(np.r_[np.nan, s[:-1]]) | np.isfinite(np.r_[s[1:], np.nan]))
+    lo, hi = lo.copy(), hi.copy()
+    for r in range(lo.size):
+        inside = s[paired & (s > lo[r]) & (s < hi[r])]
+        if inside.size == 1:                    # feasible on one side of it, and at it
+            c, a, b = float(inside[0]), float(lo[r]), float(hi[r])
+            for _ in range(halvings):
+                mid = 0.5 * (a + b)
+                if (mid <= c) if fin_lo[r] else (mid < c):
+                    a = mid
+                else:
+                    b = mid
+            lo[r], hi[r] = a, b
+            continue
+        for _ in range(halvings):
+            mid = 0.5 * (lo[r] + hi[r])
+            V = s - mid
+            feasible = _sign_change(V[None, :])[0].any() or bool(np.all(np.isfinite(V) & (V > 0)))
+            lo[r], hi[r] = (mid, hi[r]) if feasible == fin_lo[r] else (lo[r], mid)
+    return lo, hi
+
+
+def _one_layer_rounds(n, surface, m, marched, a, nodes, d, fin_lo, halvings, bits):
+    """The brackets ``[a, a + 1]`` of ``marched`` after ``halvings`` halvings judged on layer ``d``, ``bits`` per
+    evaluation of the layer, its bottom ring interpolated on the stencil ``nodes``
+    (:func:`_halvings_on_one_layer`): ``(lo, hi)``."""
+    P, _, Z, _ = marched
+    r = np.arange(a.size)
+    use = (nodes >= 0) & (d[:, None] > 0)
+    full = np.where(use, nodes, a[:, None])
+    xs, ys = P[r[:, None], full], Z[r[:, None], full, d[:, None]]
+    w = _barycentric_weights(xs, use)
+    good = np.where(fin_lo, a, a + 1)                              # the feasible end: its layer below d
+    below = np.where(d > 0, Z[r, good, d] - Z[r, good, np.maximum(d - 1, 0)], np.nan)
+    lo, hi, done = P[r, a], P[r, a + 1], 0
+    while done < halvings:
+        b = min(bits, halvings - done)
+        pts = _halving_points(lo, hi, b)
+        inner = pts[:, 1:-1]
+        zd = _polynomial_at(xs, ys, w, inner) if np.any(d > 0) else np.zeros(inner.shape)
+        zd = np.where(d[:, None] > 0, zd, surface.z1)
+        i = _replay_halvings(_layer_feasible(n, surface, m, d, zd, inner, below) == fin_lo[:, None], b)[0]
+        lo, hi, done = pts[r, i], pts[r, i + 1], done + b
+    return lo, hi
+
+
+def _smooth_stencil(cells, zd, a):
+    """Up to :data:`EDGE_STENCIL` indices of marched points nearest the bracket ``[a, a + 1]`` on its smooth
+    piece: consecutive points with the bracket's scan ``cells`` (rows of points) and a finite ring ``zd``;
+    -1 for the places left (fewer than four: no stencil)."""
+    same = np.all(cells == cells[a], axis=1) & np.isfinite(zd)
+    out = [-1] * EDGE_STENCIL
+    if not (same[a] and same[a + 1]):
+        return out
+    lo, hi = a, a + 1
+    while lo > 0 and same[lo - 1]:
+        lo -= 1
+    while hi < same.size - 1 and same[hi + 1]:
+        hi += 1
+    near = sorted(range(lo, hi + 1), key=lambda j: (abs(2 * j - 2 * a - 1), j))[:EDGE_STENCIL]
+    out[:len(near)] = sorted(near)
+    return out
+
+
+def _barycentric_weights(xs, use):
+    """Barycentric weights ``(k, nodes)`` of the interpolating polynomials through the nodes ``xs`` (rows)
+    where ``use``, 0 at the others."""
+    diff = xs[:, :, None] - xs[:, None, :]
+    pair = use[:, :, None] & use[:, None, :] & ~np.eye(xs.shape[1], dtype=bool)[None]
+    return np.where(use, 1.0 / np.prod(np.where(pair, diff, 1.0), axis=2), 0.0)
+
+
+def _polynomial_at(xs, ys, w, x):
+    """The interpolating polynomial of the nodes ``(xs, ys)`` with barycentric weights ``w`` (rows) at ``x``
+    (rows; no ``x`` at a node), in the barycentric form."""
+    q = w[:, :, None] / (x[:, None, :] - xs[:, :, None])
+    return np.sum(q * ys[:, :, None], axis=1) / np.sum(q, axis=1)
+
+
+def _layer_feasible(n, surface, m, d, zd, S, below):
+    """Whether layer ``d`` (per row) from the ring at ``zd`` lets the march at the trial sums ``S`` (rows x points)
+    on: a first root or an overshoot (:func:`_first_height`, its scan guided by ``below``, the height of
+    each row's layer below; NaN: none), or for the last layer (``d = m - 1``) a feasible layer to ``z2``."""
+    last = np.broadcast_to((d == m - 1)[:, None], S.shape).ravel()
+    z, s = zd.ravel(), S.ravel()
+    out = np.zeros(z.size, bool)
+    top = np.flatnonzero(last & (z < surface.z2))
+    if top.size:
+        R = surface.radius(np.concatenate([z[top], [surface.z2]]))
+        out[top] = np.isfinite(_flat_angle_sum(n, R[:-1], R[-1], surface.z2 - z[top]))
+    mid = np.flatnonzero(~last & (z < surface.z2))
+    if mid.size:
+        previous = np.broadcast_to(below[:, None], S.shape).ravel()[mid]
+        h, over, _ = _first_height(n, surface, z[mid], s[mid], approx=True,
+                                   previous=None if np.isnan(previous).any() else previous)
+        out[mid] = np.isfinite(h) | np.isfinite(over)
+    return out.reshape(S.shape)
 
 
 def _exact_bracket(n, surface, m, S, k):
@@ -163,48 +617,192 @@ def _exact_bracket(n, surface, m, S, k):
     return None
 
 
-def _system_residual(n, surface, U):
-    """Residuals of the developable system for unknowns ``U = (h_1..h_{m-1}, S)``, rows of ``U``.
+def _ring_sums(n, surface, z, exact=True, jacobian=False):
+    """The angle sums ``S_i`` (rad) of the layers between the ring heights ``z`` (m + 1,), the radii ``R(z)``,
+    and with ``jacobian`` their derivatives ``(A, B)`` (else None).
 
-    ``r_i = S_i(h_i) - S`` for every layer, the last one with
-    ``h_m = z2 - z1 - sum(h_i)`` (3.6).
+    The rings on ``surface`` (3.7), the heights ``h_i = z_(i+1) - z_i``
+    (summing to ``z2 - z1``, (3.6), for ``z`` from ``z1`` to ``z2``); NaN for a
+    layer that is infeasible or not of positive height.  (3.9) holds where all
+    equal one ``S``: :func:`_newton_rings` solves for that.  ``exact``: by
+    :func:`_layer_angle_sum`, else by the scans' :func:`_flat_angle_sum`.
+    ``A_i = dS_i/dz_i`` (layers 2..m, bottom ring moved), ``B_i =
+    dS_i/dz_(i+1)`` (layers 1..m-1, top ring moved), rad per length, by
+    forward differences: each interior ring moved by
+    :data:`~cko.tolerances.DEVELOPABLE_FD_STEP` of the thinner of its two
+    layers (floored at :data:`~cko.tolerances.DEVELOPABLE_FD_FLOOR`), in the
+    same two vectorised calls (radii, angle sums) as the layers themselves.
     """
-    h = np.concatenate([U[:, :-1], (surface.z2 - surface.z1 - U[:, :-1].sum(axis=1))[:, None]], axis=1)
-    z = surface.z1 + np.concatenate([np.zeros((U.shape[0], 1)), np.cumsum(h, axis=1)], axis=1)
-    R = surface.radius(z)
-    return angle_sum(n, surface, z[:, :-1], R[:, :-1], h) - U[:, -1:]
+    h = np.diff(z)
+    kernel = _layer_angle_sum if exact else _flat_angle_sum
+    if not jacobian:
+        R = surface.radius(z)
+        return np.where(h > 0, kernel(n, R[:-1], R[1:], h), np.nan), R, None
+    moved = z[1:-1] + tol.DEVELOPABLE_FD_STEP * np.maximum(np.minimum(h[:-1], h[1:]), tol.DEVELOPABLE_FD_FLOOR)
+    step = moved - z[1:-1]
+    R = surface.radius(np.concatenate([z, moved]))
+    R, Rm = R[:z.size], R[z.size:]
+    sums = kernel(n, np.concatenate([R[:-1], R[:-2], Rm]), np.concatenate([R[1:], Rm, R[2:]]),
+                  np.concatenate([h, moved - z[:-2], z[2:] - moved]))
+    k = step.size
+    sums, top, bottom = np.where(h > 0, sums[:k + 1], np.nan), sums[k + 1:2 * k + 1], sums[2 * k + 1:]
+    return sums, R, ((bottom - sums[1:]) / step, (top - sums[:-1]) / step)
 
 
-def _newton_polish(n, surface, h_start, S_start, S_lo, S_hi, iters=30):
-    """Newton on the full developable system from a bracketed starting point.
+def _bordered_step(A, B, r):
+    """Newton step ``(dz, dS)`` of ``A_i dz_i + B_i dz_(i+1) - dS = -r_i``, ``dz`` 0 at both end rings.
 
-    The Jacobian is by forward differences, all columns in one vectorised call.
-    Returns ``(h, S)`` or None when it does not converge to a point with the
-    same first-root structure inside the bracket ``[S_lo, S_hi]``.
+    The Jacobian of ``r_i = S_i - S`` (:func:`_ring_sums`) is bidiagonal with a last column:
+    layer ``i`` fixes ``dz_(i+1) = p_(i+1) + q_(i+1) dS`` from ring ``i``
+    (forward recurrence; ``q`` is the march's sensitivity to ``S``), and the
+    last layer fixes ``dS``.  None if the recurrence breaks down (a layer
+    whose angle sum does not depend on its top ring, ``B_i = 0``).
     """
-    U = np.concatenate([h_start[:-1], [S_start]])
-    for _ in range(iters):
-        eps = tol.DEVELOPABLE_FD_STEP * np.maximum(np.abs(U), tol.DEVELOPABLE_FD_FLOOR)
-        batch = np.vstack([U, U + np.diag(eps)])
-        F = _system_residual(n, surface, batch)
-        if not np.all(np.isfinite(F)):
-            return None
-        r = F[0]
-        J = ((F[1:] - r) / eps[:, None]).T
-        try:
-            step = np.linalg.solve(J, -r)
-        except np.linalg.LinAlgError:
-            return None
-        U = U + step
-        if np.max(np.abs(step) / np.maximum(np.abs(U), tol.DEVELOPABLE_NEWTON_FLOOR)) <= tol.DEVELOPABLE_NEWTON_RTOL:
+    a, b, res = A.tolist(), B.tolist(), r.tolist()
+    p = q = 0.0
+    P, Q = [], []
+    try:
+        for i in range(len(res) - 1):
+            ai = a[i - 1] if i else 0.0
+            p, q = (-res[i] - ai * p) / b[i], (1.0 - ai * q) / b[i]
+            P.append(p)
+            Q.append(q)
+        dS = (-res[-1] - a[-1] * p) / (a[-1] * q - 1.0)
+    except ZeroDivisionError:
+        return None
+    dz = np.array(P) + np.array(Q) * dS
+    return (dz, dS) if np.all(np.isfinite(dz)) and math.isfinite(dS) else None
+
+
+def _newton_rings(n, surface, z, S, jacobian=None, exact=True):
+    """Newton's method on ``r_i = S_i - S`` (:func:`_ring_sums`) over the interior ring heights and ``S``, from ``(z, S)``.
+
+    With ``jacobian=None`` a forward-difference Jacobian (:func:`_ring_sums`)
+    at every iterate; else that ``(A, B)`` throughout (the chord method: the
+    scan generator's Jacobian for the exact generator); ``exact``: the angle
+    sums of :func:`_ring_sums`.  Stops when the step is small
+    (:func:`_newton_update`), when the residual, already within :data:`~cko.tolerances.DEVELOPABLE_RESIDUAL_ATOL`,
+    stops halving (rounding), or after :data:`NEWTON_ITERATIONS` steps.
+
+    Returns
+    -------
+    None or tuple
+        The iterate with the smallest residual: ``(z, S, r, R, (A, B))`` (its
+        residual, radii and the last Jacobian); None if not even the start
+        has a finite residual.
+    """
+    best, A_B = None, jacobian
+    for _ in range(NEWTON_ITERATIONS + 1):
+        sums, R, fresh = _ring_sums(n, surface, z, exact, jacobian is None)
+        r = sums - S
+        size = float(np.max(np.abs(r)))
+        if not math.isfinite(size):
             break
-    r = _system_residual(n, surface, U[None, :])[0]
-    if not (np.all(np.isfinite(r)) and np.max(np.abs(r)) <= tol.DEVELOPABLE_RESIDUAL_ATOL and S_lo <= U[-1] <= S_hi):
+        if best is not None and size > 0.5 * best[0] and best[0] <= tol.DEVELOPABLE_RESIDUAL_ATOL:
+            best = best if size >= best[0] else (size, z, S, r, R)
+            break                                   # rounding: no more to gain
+        if best is None or size < best[0]:
+            best = (size, z, S, r, R)
+        A_B = fresh or A_B
+        step = _bordered_step(*A_B, r)
+        if step is None:
+            break
+        z, S, small = _newton_update(z, S, *step)
+        if small:
+            sums, R, _ = _ring_sums(n, surface, z, exact)
+            r = sums - S
+            size = float(np.max(np.abs(r)))
+            if size < best[0]:
+                best = (size, z, S, r, R)
+            break
+    return None if best is None else best[1:] + (A_B,)
+
+
+def _newton_update(z, S, dz, dS):
+    """``(z, S)`` after the Newton step ``(dz, dS)`` (interior rings and the sum), and whether the step is
+    below :data:`~cko.tolerances.DEVELOPABLE_NEWTON_RTOL` of its scale (the thinner adjacent layer for a ring,
+    floored at :data:`~cko.tolerances.DEVELOPABLE_NEWTON_FLOOR`; ``|S|``)."""
+    h = np.diff(z)
+    scale = np.maximum(np.minimum(h[:-1], h[1:]), tol.DEVELOPABLE_NEWTON_FLOOR)
+    small = max(float(np.max(np.abs(dz) / scale, initial=0.0)),
+                abs(dS) / max(abs(S + dS), tol.DEVELOPABLE_NEWTON_FLOOR)) <= tol.DEVELOPABLE_NEWTON_RTOL
+    return np.concatenate([z[:1], z[1:-1] + dz, z[-1:]]), S + dS, small
+
+
+def _polish(n, scan, surface, z, S, S_lo, S_hi):
+    """The exact developable design from the approximate march ``(z, S)``: ``(z, S, R)``, or None.
+
+    :func:`_newton_rings` on the scan generator, then with the exact radius
+    (the chord method with the scan generator's Jacobian; fresh exact
+    Jacobians if that stops short of
+    :data:`~cko.tolerances.DEVELOPABLE_RESIDUAL_ATOL`).  Kept only where the
+    residual is within that tolerance, ``S`` is inside ``[S_lo, S_hi]`` and
+    every layer has a positive height.
+    """
+    coarse = _newton_rings(n, scan, z, S, exact=False)
+    if coarse is None:
         return None
-    h = np.concatenate([U[:-1], [surface.z2 - surface.z1 - U[:-1].sum()]])
-    if np.any(h <= 0):
+    z, S, _, _, jacobian = coarse
+    fine = None if jacobian is None else _newton_rings(n, surface, z, S, jacobian)
+    if fine is None or np.max(np.abs(fine[2])) > tol.DEVELOPABLE_RESIDUAL_ATOL:
+        fine = _newton_rings(n, surface, *((z, S) if fine is None else fine[:2]))
+    if fine is None:
         return None
-    return h, U[-1]
+    z, S, r, R, _ = fine
+    if not (np.max(np.abs(r)) <= tol.DEVELOPABLE_RESIDUAL_ATOL and S_lo <= S <= S_hi and np.all(np.diff(z) > 0)):
+        return None
+    return z, S, R
+
+
+def _branches(n, scan, surface, m, S, G, Z, idx, starts):
+    """The exact developable designs ``(R, h1)`` at the sign changes ``idx`` of the scan ``(S, G)``.
+
+    Each is polished (:func:`_polish`) from the march at the interpolated
+    sign change (from ``starts``, trial sum -> rings, else marched, all at
+    once), else from the scan's marches at the cell's ends ``Z``; the polish
+    may land up to a scan cell away (interpolated layer heights), so it is
+    kept anywhere in the neighbouring cells.  Without a polish, the exact
+    bracketed shooting (:func:`_bracketed_branch`).  A root reached again
+    from a neighbouring cell is kept once.
+    """
+    s0 = _interpolated_roots(S, G, idx)
+    new = [j for j, s in enumerate(s0.tolist()) if s not in starts]
+    if new:
+        starts = {**starts, **dict(zip(s0[new].tolist(), _march(n, scan, m, s0[new], approx=True)[0]))}
+    Z0 = [starts[s] for s in s0.tolist()]
+    branches, roots = [], []
+    for j, k in enumerate(idx):
+        wide_lo, wide_hi = S[max(k - 1, 0)], S[min(k + 2, S.size - 1)]
+        found = None
+        for z, s in ((Z0[j], s0[j]), (Z[k], S[k]), (Z[k + 1], S[k + 1])):   # interpolated start first
+            if np.all(np.isfinite(z)):
+                found = _polish(n, scan, surface, z, s, wide_lo, wide_hi)
+            if found is not None:
+                break
+        if found is None:                   # fall back to the exact bracketed shooting
+            found = _bracketed_branch(n, surface, m, S, k)
+        if found is None:
+            continue
+        z, s_root, R = found
+        if any(abs(s_root - r) <= tol.DEVELOPABLE_ROOT_MERGE * abs(r) for r in roots):
+            continue                        # the same root reached from a neighbouring bracket
+        roots.append(s_root)
+        branches.append((R, np.diff(z)))
+    return branches
+
+
+def _bracketed_branch(n, surface, m, S, k):
+    """The exact bracketed shooting root of the sign change ``k``: ``(z, S, R)``, or None if the approximate
+    sign change has no exact counterpart or its layers are not all positive."""
+    bracket = _exact_bracket(n, surface, m, S, k)
+    if bracket is None:
+        return None
+    s_root = bracketed_root(lambda x: shooting_residual(n, surface, m, x), np.array([bracket[0]]),
+                            np.array([bracket[1]]))[0]
+    z = _march(n, surface, m, np.array([s_root]))[0][0]
+    if not (np.all(np.isfinite(z)) and np.all(np.diff(z) > 0)):
+        return None
+    return z, s_root, surface.radius(z)
 
 
 #: Top radii scanned per layer by the least-squares march: log-spaced ratios ``R_{i+1} / R_i`` over (0.02, 50).
@@ -457,109 +1055,62 @@ def solve_developable(surface, n, m, record=None):
     -----
     Choice rule: the solution with the most uniform layer heights (smallest
     ``max h / min h``).  Solved in the natural length unit (module
-    docstring); the tessellations are returned in the spec's unit.
+    docstring); the tessellations are returned in the spec's unit.  The
+    scans read the surface's own samples (:class:`ScanGenerator`).
     """
     e = natural_exponent(surface)
-    chosen, branches, exact = _solve_developable(scaled_surface(surface, e), n, m, e, record)
+    if not surface.is_monotone():
+        raise InfeasibleDesignError("the radius is not monotone in z: a developable CKO tessellation can only "
+                                    "approximate surfaces whose radius is monotone (remark 3.2); "
+                                    "use developable: false")
+    chosen, branches, exact = _solve_developable(scaled_surface(surface, e), _scan_generator(surface, e), n, m, e,
+                                                 record)
     k = next(i for i, t in enumerate(branches) if t is chosen)
     branches = [scale_tessellation(t, e) for t in branches]
     return branches[k], branches, exact
 
 
-def _solve_developable(surface, n, m, e, record=None):
-    """:func:`solve_developable` of ``surface`` in its natural length unit ``2**e``."""
-    if not surface.is_monotone():
-        raise InfeasibleDesignError("the radius is not monotone in z: a developable CKO tessellation can only "
-                                    "approximate surfaces whose radius is monotone (remark 3.2); "
-                                    "use developable: false")
-    R_samples, _ = surface.samples()
-    if m == 1 or np.ptp(R_samples) <= tol.CYLINDER_RTOL * np.max(R_samples):
+def _solve_developable(surface, scan, n, m, e, record=None):
+    """:func:`solve_developable` of ``surface`` in its natural length unit ``2**e`` (monotone), scanned on
+    ``scan``, its :class:`ScanGenerator`."""
+    if m == 1 or np.ptp(scan.radii) <= tol.CYLINDER_RTOL * np.max(scan.radii):
         # One layer has no interior vertex; on a cylinder every layer is a
         # parallelogram Kresling layer with alpha + beta = pi: (3.9) holds for
         # any heights, and uniform ones are the natural (closed-form) choice.
         t = _solve_nondevelopable(surface, n, m, None, np.zeros(m), e)
         return t, [t], True
-    S, G, idx = _sign_changes(n, surface, m)
+    S, G, Z, idx, starts = _sign_changes(n, scan, m)
     if idx.size == 0:
         t = least_squares_developable(surface, n, m, e, record)
         return t, [t], False
-    branches, roots = [], []
-    for k in idx:
-        found = _branch_at(n, surface, m, S, G, k)
-        if found is None:
-            continue
-        s_root, z, h1 = found
-        if any(abs(s_root - r) <= tol.DEVELOPABLE_ROOT_MERGE * abs(r) for r in roots):
-            continue                        # the same root reached from a neighbouring bracket
-        roots.append(s_root)
-        branches.append((surface.radius(z), h1))
-    good = _bistable_branches(n, m, e, surface, branches)
+    good = _bistable_branches(n, m, e, surface, _branches(n, scan, surface, m, S, G, Z, idx, starts))
     chosen = min(good, key=lambda t: float(np.max(t.h1) / np.min(t.h1)))
     return chosen, good, True
 
 
-def _sign_changes(n, surface, m):
-    """Trial sums ``S``, the shooting residual ``G(S)`` and the indices ``k`` of its sign changes between
-    ``S[k]`` and ``S[k + 1]`` (approximate scan, exact where the approximate one finds none)."""
+def _sign_changes(n, scan, m):
+    """The scan on the scan generator: ``(S, G, Z, idx, starts)``, the trial sums, the shooting residual
+    ``G(S)``, the ring heights ``Z`` of the approximate marches, the indices ``k`` of the sign changes of ``G``
+    between ``S[k]`` and ``S[k + 1]`` (approximate scan, exact where the approximate one finds none), and
+    the approximate marches at the interpolated sign changes known before the edges (trial sum -> rings)."""
     # dense towards S = pi (thin layers, many of them) on both sides, and uniform over the whole range
     gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
     S = np.unique(np.concatenate([np.pi - gap, np.pi + gap, np.linspace(np.pi - 1.5, np.pi + 1.5, S_SCAN)]))
-    G = shooting_residual(n, surface, m, S, approx=True)
-    S, G = _refine_window_edges(n, surface, m, S, G)
-    sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
-    idx = np.nonzero(sign)[0]
+    G, Z, C = _shoot(n, scan, m, S, approx=True)
+    s0 = _interpolated_roots(S, G, _sign_change(G[None, :])[0].nonzero()[0])
+    (S, G, Z, _), (_, Z0, _) = _refine_window_edges(n, scan, m, (S, G, Z, C), s0)
+    idx = np.nonzero(_sign_change(G[None, :])[0])[0]
     if idx.size == 0:                       # the approximate scan may miss a narrow window: exact scan
-        G = shooting_residual(n, surface, m, S)
-        sign = np.isfinite(G[:-1]) & np.isfinite(G[1:]) & (G[:-1] * G[1:] <= 0)
-        idx = np.nonzero(sign)[0]
-    return S, G, idx
+        G = shooting_residual(n, scan, m, S)
+        idx = np.nonzero(_sign_change(G[None, :])[0])[0]
+    return S, G, Z, idx, dict(zip(s0.tolist(), Z0))
 
 
-def _branch_at(n, surface, m, S, G, k):
-    """The exact developable design at the sign change ``k``: ``(S, ring heights z, layer heights h1)``,
-    or None if it has no exact counterpart."""
-    polished = _newton_branch(n, surface, m, S, G, k)
-    if polished is None:                # fall back to the exact bracketed shooting
-        return _bracketed_branch(n, surface, m, S, k)
-    h1, s_root = polished
-    z = surface.z1 + np.concatenate([[0.0], np.cumsum(h1)])
-    z[-1] = surface.z2
-    return s_root, z, h1
-
-
-def _newton_branch(n, surface, m, S, G, k):
-    """:func:`_newton_polish` of the sign change ``k``: ``(h1, S)``, or None if it does not converge.
-
-    The approximate scan's sign change can sit up to a scan cell away from
-    the exact one (interpolated layer heights): polish within the
-    neighbouring cells as well, and keep only roots that are exact.
-    """
-    lo, hi = S[k], S[k + 1]
-    wide_lo, wide_hi = S[max(k - 1, 0)], S[min(k + 2, S.size - 1)]
-    w = G[k] / (G[k] - G[k + 1]) if np.isfinite(G[k + 1]) and G[k] != G[k + 1] else 0.5
-    polished = None
-    for s0 in (lo + w * (hi - lo), lo, hi):            # interpolated start first, then the bracket ends
-        z0 = _march(n, surface, m, np.array([s0]), approx=True)[0][0]
-        if np.all(np.isfinite(z0)):
-            polished = _newton_polish(n, surface, np.diff(z0), s0, wide_lo, wide_hi)
-        if polished is not None:
-            break
-    return polished
-
-
-def _bracketed_branch(n, surface, m, S, k):
-    """The exact bracketed shooting root of the sign change ``k``: ``(S, z, h1)``, or None if the approximate
-    sign change has no exact counterpart or its layers are not all positive."""
-    bracket = _exact_bracket(n, surface, m, S, k)
-    if bracket is None:
-        return None
-    s_root = bracketed_root(lambda x: shooting_residual(n, surface, m, x), np.array([bracket[0]]),
-                            np.array([bracket[1]]))[0]
-    z = _march(n, surface, m, np.array([s_root]))[0][0]
-    h1 = np.diff(z)
-    if not (np.all(np.isfinite(h1)) and np.all(h1 > 0)):
-        return None
-    return s_root, z, h1
+def _interpolated_roots(S, G, idx):
+    """The roots of the scan ``G(S)`` interpolated linearly in the cells ``idx`` (the middle where flat)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.where(np.isfinite(G[idx + 1]) & (G[idx] != G[idx + 1]), G[idx] / (G[idx] - G[idx + 1]), 0.5)
+    return S[idx] + w * (S[idx + 1] - S[idx])
 
 
 def _bistable_branches(n, m, e, surface, branches):
