@@ -90,6 +90,8 @@ TOLERANCES = {
     "HEIGHT_SUM_RTOL": Tolerance(1e-12, RELATIVE, None, "the deployed heights sum to z2 - z1 (3.6), of z2 - z1"),
     "MONOTONE_RTOL": Tolerance(1e-12, RELATIVE, None, "a monotone radius R(z) (remark 3.2), of the largest |R|"),
     "CYLINDER_RTOL": Tolerance(1e-12, RELATIVE, None, "a cylinder: the spread of R(z), of the largest R"),
+    "IMPLICIT_GUIDE_RTOL": Tolerance(1e-6, RELATIVE, None, "half-width of the first bracket of an implicit "
+                                     "surface's root around its guide, of the guide's radius"),
     "DEVELOPABLE_ROOT_MERGE": Tolerance(1e-10, RELATIVE, None, "two polished developability constants are one root, "
                                         "of the constant"),
     "DEVELOPABLE_FD_STEP": Tolerance(1e-7, RELATIVE, None, "forward-difference step of the developable Newton polish, "
@@ -306,6 +308,19 @@ MONOTONE_RTOL = TOLERANCES["MONOTONE_RTOL"].value
 #: free) when its sampled radii spread by at most this fraction of the
 #: largest: the rounding of a constant expression.
 CYLINDER_RTOL = TOLERANCES["CYLINDER_RTOL"].value
+
+#: Half-width of the first bracket of an implicit surface's root ``g(rho, z) = 0``
+#: around its guide (a PCHIP through the roots at 2049 heights,
+#: ``cko.design.surface``), relative to the guide's radius.  The guide misses
+#: the roots of the paper's implicit surfaces by at most 2.6e-8 of the radius
+#: (figure 8b; 1.2e-9 for figure 10b, 2.8e-10 for 10a, rounding for the cone
+#: 10c), so 1e-6 holds them with a margin of ~40.  The width hardly changes
+#: the polish (Chandrupatla: two or three evaluations of ``g`` inside the
+#: bracket from 1e-5 down to 1e-9); where it holds no sign change the bracket
+#: is widened, 16 times wider five times, up to 2 % of ``rho_range`` (the
+#: only bracket tried before), so a narrow first bracket costs time, never a
+#: root.
+IMPLICIT_GUIDE_RTOL = TOLERANCES["IMPLICIT_GUIDE_RTOL"].value
 
 #: Two polished developability constants closer than this (relative) are one
 #: root reached from neighbouring scan cells: Newton polishes them to ~1e-15.

@@ -3,10 +3,13 @@
 import numpy as np
 import pytest
 from common import paper_energy
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.optimize import minimize_scalar
+from scipy.optimize.elementwise import find_root
 
-from cko.model.roots import balance_root_sq, bracketed_root, golden_section_min
+from cko.model.roots import balance_root_sq, bracketed_root, golden_section_min, polish_roots
 from cko.tolerances import ROOT_XRTOL
 
 #: Roots polished to ROOT_XRTOL (four ulps) land within a few of it of the exact value.
@@ -84,6 +87,97 @@ def test_roots_never_leave_their_brackets():
     x = bracketed_root(lambda x: x ** 3 + 0.1 * x, lo, hi)     # a single root at 0
     assert np.all((lo <= x) & (x <= hi))
     assert np.max(np.abs(x)) < 1e-12
+
+
+# -------------------------------------------------------------------------------------------- polish_roots
+def _cubic(x, k, a):
+    # increasing for x > 0, only + - * (correctly rounded: one point and an array agree to the bit)
+    return (x * x + a * x) * x - k
+
+
+def _cubic_brackets(seed, count):
+    rng = np.random.default_rng(seed)
+    k, a = rng.uniform(0.01, 1e3, count), rng.uniform(0.0, 5.0, count)
+    lo, hi = rng.uniform(0.0, 0.1, count) * np.cbrt(k), rng.uniform(1.0, 30.0, count) * np.cbrt(k)
+    return lo, hi, k, a
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), count=st.integers(1, 30))
+def test_polished_roots_agree_with_scipys_chandrupatla(seed, count):
+    # the reference is scipy.optimize.elementwise.find_root, what bracketed_root runs for arrays: both stop on
+    # a bracket narrower than ROOT_XRTOL * |x| around the root and return one of its ends
+    lo, hi, k, a = _cubic_brackets(seed, count)
+    ref = find_root(_cubic, (lo, hi), args=(k, a), tolerances=dict(xrtol=ROOT_XRTOL, xatol=0.0, fatol=0.0,
+                                                                   frtol=0.0)).x
+    x = polish_roots(_cubic, lo, hi, _cubic(lo, k, a), _cubic(hi, k, a), args=(k, a))
+    assert_allclose(x, ref, rtol=2 * ROOT_XRTOL, atol=0)
+    assert np.all((lo <= x) & (x <= hi))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), count=st.integers(1, 30))
+def test_one_bracket_gives_the_root_it_gets_in_an_array(seed, count):
+    lo, hi, k, a = _cubic_brackets(seed, count)
+    flo, fhi = _cubic(lo, k, a), _cubic(hi, k, a)
+    many = polish_roots(_cubic, lo, hi, flo, fhi, args=(k, a))
+    one = [polish_roots(_cubic, lo[i], hi[i], flo[i], fhi[i], args=(k[i], a[i])) for i in range(count)]
+    assert all(type(x) is float for x in one)
+    assert np.array_equal(np.array(one), many)                         # bit for bit, the same steps
+
+
+def test_polished_roots_are_the_known_roots():
+    k = np.geomspace(1e-6, 1e6, 200)
+    for f, root in [(lambda x, k: x * x - k, np.sqrt(k)), (lambda x, k: np.log(x / k), k),
+                    (lambda x, k: 1.0 / x - 1.0 / k, k)]:                  # decreasing too
+        lo, hi = 0.3 * root, 4.0 * root
+        x = polish_roots(f, lo, hi, f(lo, k), f(hi, k), args=(k,))
+        assert_allclose(x, root, rtol=RTOL)
+        one = polish_roots(lambda x: float(f(x, k[7])), hi[7], lo[7], f(hi[7], k[7]), f(lo[7], k[7]))
+        assert one == pytest.approx(root[7], rel=RTOL)                 # ends in either order
+
+
+def test_polished_roots_near_zero_are_accurate_relative_to_the_root():
+    roots = np.array([1e-200, 3e-12, 0.7])
+    x = polish_roots(lambda x, r: x - r, np.zeros(3), 10 * roots, -roots, 9 * roots, args=(roots,))
+    assert_allclose(x, roots, rtol=RTOL)
+
+
+def test_polish_settles_the_ends_like_bracketed_root():
+    f = lambda x: x * (x - 1.0) + np.where(x > 2.0, 1.0, 0.0)  # noqa: E731  zeros at 0 and 1; > 0 beyond 2
+    lo, hi = np.array([0.0, -0.5, 0.5, 2.5, 1.5]), np.array([0.5, 0.0, 1.0, 3.0, 3.0])
+    x = polish_roots(f, lo, hi, f(lo), f(hi))
+    assert np.array_equal(x, bracketed_root(f, lo, hi))                # zeros at an end; no sign change
+    assert list(x[:3]) == [0.0, 0.0, 1.0] and x[3] == 2.5 and x[4] == 1.5
+    for i in range(5):
+        assert polish_roots(lambda v: float(f(v)), lo[i], hi[i], f(lo[i]), f(hi[i])) == x[i]
+
+
+def test_polish_of_no_brackets_calls_nothing_and_keeps_the_shape():
+    calls = []
+    f = lambda x: calls.append(1) or x  # noqa: E731
+    assert polish_roots(f, np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 3))).shape == (0, 3)
+    assert not calls
+    lo, hi = np.zeros((2, 3)), np.full((2, 3), 4.0)
+    k = np.array([1.0, 4.0, 9.0])                                       # broadcast against (2, 3)
+    flo, fhi = np.broadcast_to(-k, (2, 3)), np.broadcast_to(16.0 - k, (2, 3))
+    x = polish_roots(lambda x, k: x * x - k, lo, hi, flo, fhi, args=(k,))
+    assert x.shape == (2, 3)
+    assert_allclose(x, np.broadcast_to(np.sqrt(k), (2, 3)), rtol=RTOL)
+
+
+def test_polish_fails_with_nan_as_scipy_does():
+    # f NaN on a whole stretch of the bracket: the iteration ends where scipy's ends, one bracket or many
+    def f(x):
+        return np.where(np.abs(np.asarray(x) - 0.5) < 0.1, np.nan, np.asarray(x) - 0.45)
+
+    lo, hi = np.zeros(3), np.array([1.0, 0.52, 3.0])
+    ref = find_root(f, (lo, hi), tolerances=dict(xrtol=ROOT_XRTOL, xatol=0.0, fatol=0.0, frtol=0.0)).x
+    x = polish_roots(f, lo, hi, f(lo), f(hi))
+    assert np.array_equal(x, ref, equal_nan=True) and np.isnan(x[:2]).all()
+    one = [polish_roots(lambda v: float(f(v)), lo[i], hi[i], float(f(lo[i])), float(f(hi[i]))) for i in range(3)]
+    assert np.array_equal(np.array(one), x, equal_nan=True)
+    assert np.isnan(polish_roots(lambda v: v, -np.inf, 1.0, -np.inf, 1.0))     # a point that is not finite
 
 
 # ---------------------------------------------------------------------------------------- balance_root_sq

@@ -3,9 +3,14 @@ their analytic radius and distance; refusals of bad profiles naming the design, 
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cko import SpecError
-from cko.design.surface import TargetSurface, read_profile
+from cko.design.expr import compile_expression
+from cko.design.surface import SCALAR_HEIGHTS, TargetSurface, _Guide, _implicit_radius, read_profile
+from cko.model.roots import bracketed_root
+from cko.tolerances import ROOT_XRTOL
 
 Z = np.linspace(-5.0, 5.0, 101)
 
@@ -148,3 +153,84 @@ def test_refusals_never_echo_the_table(tmp_path):
     with pytest.raises(SpecError) as info:
         read_profile(path, "surface.profile")
     assert secret not in str(info.value)
+
+
+# ------------------------------------------------------------------- implicit surfaces: the guided roots
+#: The paper's figure-10 families (c scaled around 18, 54, 81) with their closed-form radii.
+FAMILIES = {
+    "cone": ("2*rho + z - {c}", 18.0, lambda c, z: (c - z) / 2),
+    "hyperboloid": ("(z + 6)*rho - {c}", 54.0, lambda c, z: c / (z + 6)),
+    "paraboloid": ("rho**2 + 6*z - {c}", 81.0, lambda c, z: np.sqrt(c - 6 * z)),
+}
+#: Radii are polished to ROOT_XRTOL (four ulps) of the exact root; the closed forms round once or twice more.
+ROOT_RTOL = 2 * ROOT_XRTOL
+
+
+def family_surface(family, scale, rho_range=(0.1, 50)):
+    text, c0, exact = FAMILIES[family]
+    c = round(c0 * scale, 6)
+    spec = {"implicit": text.format(c=c), "z": [0, 12]}
+    if rho_range is not None:
+        spec["rho_range"] = list(rho_range)
+    return TargetSurface.from_spec(spec), (lambda z: exact(c, np.asarray(z, float)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(family=st.sampled_from(sorted(FAMILIES)), scale=st.floats(0.95, 1.25),
+       heights=st.lists(st.floats(0, 12), min_size=1, max_size=3 * SCALAR_HEIGHTS), default_range=st.booleans())
+def test_implicit_radii_are_the_closed_form_roots_one_at_a_time_or_many(family, scale, heights, default_range):
+    s, exact = family_surface(family, scale, None if default_range else (0.1, 50))
+    z = np.array(heights)
+    many = s.radius(z)
+    np.testing.assert_allclose(many, exact(z), rtol=ROOT_RTOL, atol=0)
+    one = np.array([float(s.radius(h)) for h in heights])
+    assert np.array_equal(one, many)                               # the same steps: the same bits
+    assert np.array_equal(s.radius(z.reshape(1, -1)), many.reshape(1, -1))
+    assert np.array_equal(s.radius(z[:1]), many[:1]) and s.radius(z[0]).shape == ()
+
+
+def test_implicit_radii_agree_with_the_generic_bracketed_solver():
+    # the reference: a 2000-point scan of rho and scipy's Chandrupatla (bracketed_root), independent of the guide
+    s = TargetSurface.from_spec({"implicit": "rho - 3 - sin(z) + 0.1*exp(-rho)", "rho_range": [0.5, 20], "z": [0, 6]})
+    z = np.random.default_rng(4).uniform(0, 6, 300)
+    grid = np.linspace(0.5, 20, 2000)
+    g = lambda r, z: r - 3 - np.sin(z) + 0.1 * np.exp(-r)  # noqa: E731
+    k = np.argmax(np.diff(np.sign(g(grid[None, :], z[:, None])), axis=1) != 0, axis=1)
+    ref = bracketed_root(g, grid[k], grid[k + 1], args=(z,))
+    np.testing.assert_allclose(s.radius(z), ref, rtol=ROOT_RTOL, atol=0)
+    np.testing.assert_allclose([float(s.radius(h)) for h in z[:20]], ref[:20], rtol=ROOT_RTOL, atol=0)
+
+
+def test_the_guide_is_scipys_pchip():
+    from scipy.interpolate import PchipInterpolator
+
+    rng = np.random.default_rng(8)
+    for size in (2, 3, 40):
+        zs, rs = np.sort(rng.uniform(-5, 5, size)), rng.uniform(1, 5, size)
+        guide, ref = _Guide(zs, rs), PchipInterpolator(zs, rs)
+        z = np.concatenate([zs, rng.uniform(zs[0], zs[-1], 500)])
+        np.testing.assert_allclose(guide(z), ref(z), rtol=1e-14, atol=0)
+        assert np.array_equal([guide.at(v) for v in z.tolist()], guide(z))
+        assert list(guide.holds(np.array([zs[0], zs[-1], zs[0] - 1, zs[-1] + 1]))) == [True, True, False, False]
+
+
+def test_a_guide_far_from_the_roots_widens_its_brackets_then_scans():
+    # the first call has two heights: the guide is a straight line, up to 1 off a radius 3 + sin(3 z), more
+    # than 2 % of rho_range: brackets widen, and the farthest heights are scanned; every root stays exact
+    g = compile_expression("rho - 3 - sin(3*z)", ("rho", "z"), field="f")
+    radius = _implicit_radius(g, 0.5, 20.0, "f")
+    np.testing.assert_allclose(radius(np.array([0.0, 6.0])), 3 + np.sin([0.0, 18.0]), rtol=ROOT_RTOL)
+    z = np.linspace(0, 6, 61)
+    exact = 3 + np.sin(3 * z)
+    np.testing.assert_allclose(radius(z), exact, rtol=ROOT_RTOL, atol=0)
+    np.testing.assert_allclose([float(radius(h)) for h in z], exact, rtol=ROOT_RTOL, atol=0)
+
+
+def test_heights_beyond_the_guide_are_scanned_and_refused_like_the_first_call():
+    # a second root, 12 - z, enters rho_range [0.5, 10] beyond z = 2: within [0, 1] the surface is rho = 3
+    s = TargetSurface.from_spec({"implicit": "(rho - 3)*(rho - 12 + z)", "rho_range": [0.5, 10], "z": [0, 1]}, name="x")
+    assert float(s.radius(1.5)) == pytest.approx(3.0, rel=ROOT_RTOL)          # beyond the guide, one root
+    for z in (5.0, np.array([0.5, 5.0]), np.array([5.0] * (2 * SCALAR_HEIGHTS))):
+        with pytest.raises(SpecError, match=r"^design 'x': surface\.implicit: 2 roots in rho at z = 5 within "
+                                            r"rho_range \[0\.5, 10\]; give a rho_range that holds exactly one$"):
+            s.radius(z)

@@ -74,8 +74,12 @@ MAX_DEPTH = 64
 #: evaluation, and an implicit surface is evaluated on ~10^6 points at once.
 MAX_NODES = 256
 
+# ``**`` is numpy's ufunc for every operand, arrays and numpy scalars alike: ``operator.pow`` of two
+# numpy scalars is C's ``pow`` (scalar math), which differs from the ufunc's loop in the last bit for
+# about one operand in a thousand, so one point and an array of points would disagree.  ``+ - * /``
+# are correctly rounded either way.
 _BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-           ast.Div: operator.truediv, ast.Pow: operator.pow}
+           ast.Div: operator.truediv, ast.Pow: np.power}
 _UNARY = {ast.UAdd: operator.pos, ast.USub: operator.neg}
 
 # Opcodes of the compiled postfix program.
@@ -225,8 +229,11 @@ def compile_expression(text, variables, *, field):
     Returns
     -------
     callable
-        Evaluates elementwise with numpy (arrays broadcast); floating point
-        warnings are silenced and non-finite results are left to the caller.
+        ``f(**values)`` evaluates elementwise with numpy (arrays broadcast);
+        floating point warnings are silenced and non-finite results are left
+        to the caller.  ``f.point(*values)``: the same value at one point, the
+        numbers in the order of ``variables``, as a Python float, without the
+        cost of arrays (for root polishing one height at a time).
 
     Raises
     ------
@@ -254,15 +261,26 @@ def compile_expression(text, variables, *, field):
     variables = tuple(variables)
     program = _compile(tree, variables, field, source)
 
-    def f(**values):
-        unknown = set(values) - set(variables)
-        if unknown:
-            raise TypeError(f"unexpected variables {sorted(unknown)}")
-        env = {k: np.asarray(v, dtype=float) for k, v in values.items()}
-        with np.errstate(all="ignore"):
-            out = _run(program, env)
-        shape = np.broadcast_shapes(*(np.shape(v) for v in env.values())) if env else ()
-        return np.broadcast_to(np.asarray(out, dtype=float), shape).copy() if shape else np.asarray(out, float)
+    names = frozenset(variables)
 
-    f.text = text
+    def f(**values):
+        if not names.issuperset(values):
+            raise TypeError(f"unexpected variables {sorted(set(values) - names)}")
+        env = {k: np.asarray(v, dtype=float) for k, v in values.items()}
+        shape = np.broadcast(*env.values()).shape if env else ()
+        if not shape:
+            env = {k: v[()] for k, v in env.items()}        # one point: numpy scalars, no array allocated
+        with np.errstate(all="ignore"):
+            out = np.asarray(_run(program, env), dtype=float)
+        if out.shape == shape and all(out is not v for v in env.values()):
+            return out                                      # a new array of the full shape: no copy
+        return np.broadcast_to(out, shape).copy()
+
+    def point(*values):
+        # f at one point, the values in the order of `variables`: a Python float (no arrays made)
+        env = dict(zip(variables, map(np.float64, values), strict=True))
+        with np.errstate(all="ignore"):
+            return float(_run(program, env))
+
+    f.text, f.point = text, point
     return f

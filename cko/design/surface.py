@@ -17,6 +17,7 @@ and its non-finite or non-positive results refused by one :class:`SpecError`.
 
 from __future__ import annotations
 
+import bisect
 import io
 import os
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from .. import tolerances as tol
 from ..errors import SpecError
 from .expr import compile_expression
 from ..inputs import finite_number, read_text, shorten
-from ..model.roots import bracketed_root, golden_section_min
+from ..model.roots import golden_section_min, polish_roots
 
 __all__ = ["TargetSurface"]
 
@@ -36,6 +37,18 @@ __all__ = ["TargetSurface"]
 GENERATOR_SAMPLES = 20_001
 #: Samples of ``rho`` per height used to bracket the roots of an implicit surface.
 IMPLICIT_SCAN = 400
+#: Heights of the guide of an implicit surface (its roots there, interpolated) when the first call
+#: asks for more heights than this.
+GUIDE_HEIGHTS = 2049
+#: Widest bracket tried around the guide, a fraction of ``rho_range`` on either side; where it
+#: holds no sign change the height is scanned.
+GUIDE_BRACKET = 0.02
+#: Brackets tried around the guide before the widest: ``GUIDE_TRIES``, the first of half-width
+#: ``IMPLICIT_GUIDE_RTOL`` of the guide's radius, each ``GUIDE_WIDENING`` times wider than the last.
+GUIDE_WIDENING, GUIDE_TRIES = 16, 5
+#: Up to this many heights are solved one at a time in Python floats (the same roots, bit for bit):
+#: ~35 us a height, against ~300 us for a call of the vectorised polish (~100 numpy calls).
+SCALAR_HEIGHTS = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,51 +173,57 @@ class TargetSurface:
 def _implicit_radius(g, lo, hi, field):
     """``R(z)``: the unique root of ``g(rho, z) = 0`` in ``[lo, hi]`` (refused if none or several).
 
-    The first call scans ``rho`` at :data:`IMPLICIT_SCAN` points for 2049
-    heights and keeps a PCHIP guide through the roots; later calls bracket each
-    root around the guide (``+- 2 %`` of the range of ``rho``), falling back to
-    the full scan where that bracket fails, and polish it by Chandrupatla's
-    method, so every radius is a root of ``g`` to machine precision.
+    The first call scans ``rho`` at :data:`IMPLICIT_SCAN` points for
+    :data:`GUIDE_HEIGHTS` heights (or its own heights, if fewer) and keeps a
+    PCHIP guide through the roots (:class:`_Guide`).  Later calls bracket each
+    root around the guide: half-widths :data:`~cko.tolerances.IMPLICIT_GUIDE_RTOL`
+    of the guide's radius, widened :data:`GUIDE_TRIES` times, then
+    :data:`GUIDE_BRACKET` of the range of ``rho``, scanning the heights where
+    none holds a sign change or that lie outside the guide; the root is then
+    polished by Chandrupatla's method (:func:`~cko.model.roots.polish_roots`),
+    so every radius is a root of ``g`` to machine precision.  Up to
+    :data:`SCALAR_HEIGHTS` heights are solved one at a time in Python floats
+    (``g.point``, so ``g`` takes ``(rho, z)`` in this order), more at once;
+    both give the same roots, bit for bit.
     """
     grid = np.unique(np.concatenate([np.linspace(lo, hi, IMPLICIT_SCAN // 2),
                                      lo + (hi - lo) * np.geomspace(1e-6, 1.0, IMPLICIT_SCAN // 2)]))
     f = lambda r, zz: g(rho=r, z=zz)  # noqa: E731
-    guide = {}
+    state = {}
 
     def scan(z):
-        return _scanned_roots(g, f, grid, z, lo, hi, field)
+        return _scanned_roots(f, grid, z, lo, hi, field)
 
     def radius(z):
         with np.errstate(all="ignore"):          # non-finite values of g: refused by _check_samples, silently
-            return _radius(z)
+            return _radius(np.asarray(z, float))
 
     def _radius(z):
-        z = np.asarray(z, float)
         flat = z.ravel()
-        if "spline" not in guide:
-            zs = np.linspace(np.min(flat), np.max(flat), 2049) if flat.size > 2049 else np.unique(flat)
-            if zs.size >= 2:
-                from scipy.interpolate import PchipInterpolator
-
-                guide["spline"] = PchipInterpolator(zs, scan(zs))
-                guide["z"] = (zs[0], zs[-1])
-            else:
+        if "guide" not in state:
+            many = flat.size > GUIDE_HEIGHTS
+            zs = np.linspace(np.min(flat), np.max(flat), GUIDE_HEIGHTS) if many else np.unique(flat)
+            if zs.size < 2:
                 return scan(flat).reshape(z.shape)
-        spline, (z_lo, z_hi) = guide["spline"], guide["z"]
-        inside = (flat >= z_lo) & (flat <= z_hi)
+            state["guide"] = _Guide(zs, scan(zs))
+        guide = state["guide"]
+        if flat.size == 1:                                   # the common call: no masks
+            root = _guided_root(g, guide, float(flat[0]), lo, hi)
+            return (scan(flat) if root is None else np.array([root])).reshape(z.shape)
+        inside = guide.holds(flat)
         out = np.empty(flat.size)
-        if np.any(~inside):
+        if not inside.all():
             out[~inside] = scan(flat[~inside])
-        if np.any(inside):
-            out[inside] = _guided_roots(f, spline, flat[inside], lo, hi, scan)
+        if inside.any():
+            out[inside] = _guided_roots(g, f, guide, flat[inside], lo, hi, scan)
         return out.reshape(z.shape)
     return radius
 
 
-def _scanned_roots(g, f, grid, z, lo, hi, field):
-    """The root in ``rho`` of ``g(rho, z) = 0`` at each height ``z``, bracketed on ``grid`` (refused unless
-    exactly one) and polished by Chandrupatla's method on ``f(rho, z) = g(rho=rho, z=z)``."""
-    G = g(rho=grid[None, :], z=z[:, None])
+def _scanned_roots(f, grid, z, lo, hi, field):
+    """The root in ``rho`` of ``f(rho, z) = 0`` at each height ``z``, bracketed on ``grid`` (refused unless
+    exactly one) and polished by Chandrupatla's method."""
+    G = f(grid[None, :], z[:, None])
     s = np.sign(G)
     change = s[:, :-1] * s[:, 1:] < 0
     exact = s == 0
@@ -218,22 +237,110 @@ def _scanned_roots(g, f, grid, z, lo, hi, field):
     out[has_exact] = grid[np.argmax(exact[has_exact], axis=1)]
     rows = np.nonzero(~has_exact)[0]
     cols = np.argmax(change[rows], axis=1)
-    out[rows] = bracketed_root(f, grid[cols], grid[cols + 1], args=(z[rows],))
+    out[rows] = polish_roots(f, grid[cols], grid[cols + 1], G[rows, cols], G[rows, cols + 1], args=(z[rows],))
     return out
 
 
-def _guided_roots(f, spline, zi, lo, hi, scan):
-    """The roots of ``f(rho, z) = 0`` at heights ``zi`` bracketed around the guide ``spline(zi)`` (``+- 2 %``
-    of ``[lo, hi]``), by ``scan`` where that bracket holds no sign change."""
-    r0 = spline(zi)
-    d = 0.02 * (hi - lo)
-    a, b = np.clip(r0 - d, lo, hi), np.clip(r0 + d, lo, hi)
-    ok = np.sign(f(a, zi)) * np.sign(f(b, zi)) <= 0
+class _Guide:
+    """The roots of an implicit surface at some heights joined by a PCHIP, to place the brackets of the others.
+
+    ``guide(z)`` for arrays of heights, ``guide.at(z)`` for one (a float, in
+    Python arithmetic); both are the spline's value, to rounding.  Outside the
+    knots the end cubics continue, but :meth:`holds` tells which heights the
+    guide was built for.
+    """
+
+    def __init__(self, z, r):
+        from scipy.interpolate import PchipInterpolator    # scipy imported on use: fabrication jobs skip it
+
+        spline = PchipInterpolator(z, r)
+        self.knots, self.coefficients = spline.x, spline.c   # (k,), (4, k - 1): powers 3, 2, 1, 0 of z - knot
+        self._inner = self.knots[1:-1]                         # cubic i holds the heights from knot i
+        self._inner_list, self._knots, self._cubics = self._inner.tolist(), self.knots.tolist(), spline.c.T.tolist()
+
+    def holds(self, z):
+        """Whether the heights ``z`` lie between the first and the last knot (elementwise)."""
+        return (z >= self.knots[0]) & (z <= self.knots[-1])
+
+    def __call__(self, z):
+        """The guide's radii at the heights ``z`` (array, any shape)."""
+        i = np.searchsorted(self._inner, z, side="right")
+        c, s = self.coefficients[:, i], z - self.knots[i]
+        return ((c[0] * s + c[1]) * s + c[2]) * s + c[3]
+
+    def at(self, z):
+        """The guide's radius at one height ``z`` (float)."""
+        i = bisect.bisect_right(self._inner_list, z)
+        (c3, c2, c1, c0), s = self._cubics[i], z - self._knots[i]
+        return ((c3 * s + c2) * s + c1) * s + c0
+
+
+def _half_widths(radius, span):
+    """Half-widths of the brackets tried around the guide's ``radius`` (float or array), narrowest first:
+    ``IMPLICIT_GUIDE_RTOL * radius`` times powers of :data:`GUIDE_WIDENING`, then :data:`GUIDE_BRACKET`
+    of ``span``, none wider than that."""
+    wide = GUIDE_BRACKET * span
+    for k in range(GUIDE_TRIES):
+        yield np.minimum(tol.IMPLICIT_GUIDE_RTOL * GUIDE_WIDENING ** k * radius, wide)
+    yield np.full(np.shape(radius), wide)
+
+
+def _changes_sign(fa, fb):
+    """Whether ``[a, b]`` with end values ``fa, fb`` holds a root: a sign change or a zero (NaN holds none)."""
+    return np.sign(fa) * np.sign(fb) <= 0
+
+
+def _guided_root(g, guide, z, lo, hi):
+    """The root of ``g(rho, z) = 0`` at one height ``z`` (float) bracketed around the guide, or None where
+    ``z`` is outside it or no bracket of :func:`_half_widths` holds a sign change.  In Python floats
+    (``g.point``): the same steps, so the same root, as :func:`_guided_roots` on arrays."""
+    if not guide.holds(z):
+        return None
+    r0 = guide.at(z)
+    f = lambda r: g.point(r, z)  # noqa: E731
+    tried = None
+    for d in _half_widths(abs(r0), hi - lo):
+        d = float(d)
+        if d == tried:
+            continue                                             # clipped to the widest: already tried
+        tried = d
+        a, b = min(max(r0 - d, lo), hi), min(max(r0 + d, lo), hi)
+        fa, fb = f(a), f(b)
+        if _changes_sign(fa, fb):
+            return polish_roots(f, a, b, fa, fb)
+    return None
+
+
+def _guided_roots(g, f, guide, zi, lo, hi, scan):
+    """The roots of ``f(rho, z) = g(rho=rho, z=z) = 0`` at heights ``zi`` (inside the guide) bracketed around
+    the guide, by ``scan`` where no bracket of :func:`_half_widths` holds a sign change.  Up to
+    :data:`SCALAR_HEIGHTS` heights one by one (:func:`_guided_root`), more at once."""
+    if zi.size <= SCALAR_HEIGHTS:
+        roots = [_guided_root(g, guide, z, lo, hi) for z in zi.tolist()]
+        failed = [i for i, r in enumerate(roots) if r is None]
+        res = np.array([np.nan if r is None else r for r in roots])
+        if failed:
+            res[failed] = scan(zi[failed])
+        return res
+    r0 = guide(zi)
     res = np.empty(zi.size)
-    if np.any(ok):
-        res[ok] = bracketed_root(f, a[ok], b[ok], args=(zi[ok],))
-    if np.any(~ok):
-        res[~ok] = scan(zi[~ok])
+    todo = np.arange(zi.size)
+    found = []                                                   # (indices, a, b, f(a), f(b), heights) of each try
+    for d in _half_widths(np.abs(r0), hi - lo):
+        r, d, z = (r0, d, zi) if not found else (r0[todo], d[todo], zi[todo])
+        a, b = np.clip(r - d, lo, hi), np.clip(r + d, lo, hi)
+        fa, fb = f(a, z), f(b, z)
+        ok = _changes_sign(fa, fb)
+        if ok.all():                                             # the usual case: no copies
+            found.append((todo, a, b, fa, fb, z))
+            todo = todo[:0]
+            break
+        found.append((todo[ok], a[ok], b[ok], fa[ok], fb[ok], z[ok]))
+        todo = todo[~ok]
+    at, a, b, fa, fb, z = found[0] if len(found) == 1 else (np.concatenate(v) for v in zip(*found))
+    res[at] = polish_roots(f, a, b, fa, fb, args=(z,))
+    if todo.size:
+        res[todo] = scan(zi[todo])
     return res
 
 
