@@ -381,3 +381,46 @@ def test_bad_layout_options_are_refused(paper, kw, needle):
     kw = {"scale_mm": 30.0, **kw}
     with pytest.raises(FabricationError, match=needle):
         crease_pattern(t, **kw)
+
+
+# ------------------------------------------------------------------ tabs and overlaps, against references
+def _reference_tab(piece, e, w):
+    """One glue tab the long way: the face holding edge ``e`` found by search, its centre deciding the side."""
+    p, q = piece.vertices[piece.edges[e]]
+    L = np.linalg.norm(q - p)
+    u = (q - p) / L
+    face = next(f for f, tri in enumerate(piece.faces) if set(piece.edges[e]) <= set(tri))
+    centre = piece.vertices[piece.faces[face]].mean(axis=0)
+    nrm = np.array([-u[1], u[0]])
+    if np.dot(centre - p, nrm) > 0:
+        nrm = -nrm
+    w = min(w, 0.45 * L)
+    return np.array([p, q, q + w * nrm - w * u, p + w * nrm + w * u])
+
+
+@pytest.mark.parametrize("name", ["fig8a", "fig10a", "fig12a"])
+def test_tab_polygons_are_the_tabs_built_one_at_a_time(paper, name):
+    from cko.fabrication.crease_pattern import _tab_polygons
+
+    t, scale = paper[name]
+    cp = crease_pattern(t, scale_mm=scale)
+    for piece in cp.pieces:
+        edges = np.flatnonzero(piece.boundary)
+        for w in (5.0, 1e3):                                    # the width as given, and capped at 0.45 of the edge
+            np.testing.assert_allclose(_tab_polygons(piece, edges, w),
+                                       [_reference_tab(piece, e, w) for e in edges], rtol=0, atol=1e-12)
+        for tab in piece.tabs:                                  # the tabs laid out are such trapezoids, outside
+            outside = shapely.Polygon(tab.polygon).intersection(shapely.union_all(piece.polygons()[0])).area
+            assert outside <= 1e-9 * shapely.Polygon(tab.polygon).area
+
+
+def test_overlaps_count_shared_area_not_shared_edges_or_corners():
+    from cko.fabrication.crease_pattern import _overlaps
+
+    square = shapely.Polygon([(0, 0), (1, 0), (1, 1), (0, 1)])
+    right = shapely.Polygon([(1, 0), (2, 0), (2, 1), (1, 1)])           # shares an edge
+    corner = shapely.Polygon([(1, 1), (2, 1), (2, 2)])                  # shares a corner
+    assert not _overlaps([square, right, corner])
+    assert _overlaps([square, shapely.affinity.translate(right, -1e-3)])      # 1e-3 of the area in common
+    assert _overlaps([square, shapely.Polygon([(0.2, 0.2), (0.4, 0.2), (0.3, 0.4)])])     # one inside the other
+    assert not _overlaps([square, shapely.affinity.translate(right, -1e-15)])     # rounding, not an overlap

@@ -2,6 +2,7 @@
 verify_dxf catching each kind of damage a file can have."""
 
 import math
+import re
 
 import ezdxf
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 
 import cko
 from cko.errors import FabricationError, VerificationError
+from cko.fabrication.exchange import dxf as dxf_module
 from cko.fabrication.exchange.dxf import COLOUR_PROFILES, DxfOptions, perforation, verify_dxf, write_dxf
 
 SPEC = {"name": "one", "kind": "energy", "n": 8, "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}
@@ -193,3 +195,220 @@ def test_bad_options_are_refused_in_one_line(kwargs, needle):
     with pytest.raises(FabricationError, match=needle) as e:
         DxfOptions(**kwargs)
     assert "\n" not in str(e.value)
+
+
+# ------------------------------------------------------------ bulk writing and reading, against ezdxf itself
+def _reference_cuts(p, q, cut, bridge, margin):
+    """The cuts of one perforated crease, one cut at a time (the arithmetic of the per-crease writer)."""
+    L = float(np.linalg.norm(q - p))
+    span = L - 2.0 * margin
+    k = max(1, int(round((span + bridge) / (cut + bridge))))
+    if k > 1 and span - (k - 1) * bridge <= 0.0:
+        k = 1
+    length = (span - (k - 1) * bridge) / k
+    u = (q - p) / L
+    out = []
+    for i in range(k):
+        start = margin + i * (length + bridge)
+        out.append([p + start * u, p + (start + length) * u])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("cut, bridge, margin", [(1.0, 1.0, 1.0), (2.0, 0.5, 1.5), (0.3, 0.1, 0.2), (20.0, 1.0, 0.5)])
+def test_perforations_are_the_cuts_of_one_crease_at_a_time_to_the_bit(cut, bridge, margin):
+    rng = np.random.default_rng(7)
+    p = rng.uniform(-500.0, 4000.0, (300, 2))
+    q = p + rng.uniform(2.0 * margin + 0.1, 300.0, (300, 1)) * np.stack([np.cos(a := rng.uniform(0, 2 * np.pi, 300)),
+                                                                          np.sin(a)], axis=1)
+    segs, crease = dxf_module.perforations(p, q, cut_mm=cut, bridge_mm=bridge, margin_mm=margin)
+    ref = [_reference_cuts(a, b, cut, bridge, margin) for a, b in zip(p, q)]
+    assert np.array_equal(crease, np.repeat(np.arange(300), [len(r) for r in ref]))
+    assert np.array_equal(segs, np.concatenate(ref))                      # bit for bit, not approximately
+
+
+def test_perforations_refuse_the_first_crease_too_short():
+    p = np.zeros((3, 2))
+    q = np.array([[5.0, 0.0], [1.5, 0.0], [0.0, 1.8]])
+    with pytest.raises(FabricationError, match="a crease of 1.500 mm is too short to perforate"):
+        dxf_module.perforations(p, q, cut_mm=1.0, bridge_mm=1.0, margin_mm=1.0)
+
+
+@pytest.fixture(scope="module")
+def strips():
+    """Three non-developable strips (figure 8(a), 3 x 8) on two 200 x 150 mm sheets: join tabs, rotated labels."""
+    from cko.bench.problems import FIG8A, surface_spec
+
+    t = cko.solve(surface_spec("f8a", FIG8A, 3, 8)).tessellation
+    cp = cko.crease_pattern(t, scale_mm=5.0, sheet_mm=(200.0, 150.0))
+    assert cp.sheets == 2
+    return cp
+
+
+def _ezdxf_reference(pattern, sheet, options, title, path):
+    """The sheet written entity by entity with ezdxf's own API (add_lwpolyline, add_line, add_text), saved by ezdxf."""
+    colours = options.colour_map()
+    doc = ezdxf.new("R2010", setup=True, units=ezdxf.units.MM)
+    doc.header["$MEASUREMENT"] = 1
+    for name, aci in colours.items():
+        doc.layers.add(name, color=aci, linetype="CONTINUOUS", lineweight=0)
+    msp = doc.modelspace()
+    att = {name: {"layer": name, "color": aci, "linetype": "CONTINUOUS", "lineweight": 0} for name, aci in colours.items()}
+    pieces = [p for p in pattern.pieces if p.sheet == sheet]
+    for p in pieces:
+        msp.add_lwpolyline(np.asarray(p.outline().exterior.coords)[:-1], format="xy", close=True, dxfattribs=att["CUT"])
+    layer_of = {"M": "MOUNTAIN", "V": "VALLEY", "F": "NOTES"}
+    for p in pieces:
+        for (a, b), m in zip(p.vertices[p.edges[p.crease]], p.crease_assignment):
+            layer = layer_of[m]
+            cuts = [(a, b)] if options.crease == "line" or layer == "NOTES" else _reference_cuts(
+                a, b, options.cut_mm, options.bridge_mm, options.vertex_margin_mm)
+            for s, e in cuts:
+                msp.add_line(s, e, dxfattribs=att[layer])
+    for lb in (lb for p in pieces for lb in p.labels):
+        msp.add_text(lb.text, height=lb.height, rotation=lb.angle, dxfattribs=att["NOTES"]).set_placement(
+            tuple(lb.xy), align=ezdxf.enums.TextEntityAlignment.MIDDLE_CENTER)
+    msp.add_text(title, height=3.0, dxfattribs=att["NOTES"]).set_placement(
+        (2.0, pattern.sheet_mm[1] - 2.0), align=ezdxf.enums.TextEntityAlignment.TOP_LEFT)
+    doc.saveas(path)
+
+
+#: Header variables and metadata ezdxf stamps with the time or a fresh GUID on every save.
+_STAMPED = {b"$TDCREATE", b"$TDUCREATE", b"$TDUPDATE", b"$TDUUPDATE", b"$FINGERPRINTGUID", b"$VERSIONGUID"}
+
+
+def _unstamped(data):
+    """The file's lines with the values of :data:`_STAMPED` and ezdxf's ``<version> @ <time>`` stamps blanked."""
+    lines = data.split(b"\n")
+    stamp = re.compile(rb"^\d+\.\d+\.\d+ @ \d{4}-\d\d-\d\dT[0-9:.+]+$")
+    return [b"*" if (i >= 2 and lines[i - 2] in _STAMPED) or stamp.match(x) else x for i, x in enumerate(lines)]
+
+
+@pytest.mark.parametrize("crease", ["line", "perforated"])
+def test_the_file_is_byte_for_byte_what_ezdxf_writes_entity_by_entity(strips, tmp_path, crease):
+    options = DxfOptions(crease=crease)
+    for sheet in range(strips.sheets):
+        title = f"sheet {sheet + 1}: \u00e9t\u00e9"
+        _ezdxf_reference(strips, sheet, options, title, tmp_path / "ref.dxf")
+        write_dxf(strips, tmp_path / "cp.dxf", sheet=sheet, options=options, title=title)
+        got, want = (tmp_path / "cp.dxf").read_bytes(), (tmp_path / "ref.dxf").read_bytes()
+        assert _unstamped(got) == _unstamped(want)
+        assert sum(x != y for x, y in zip(got.split(b"\n"), want.split(b"\n"))) <= 8      # only the stamps differ
+
+
+def test_the_bulk_parse_reads_what_ezdxf_reads(strips, tmp_path):
+    from cko.fabrication.exchange.dxf import _read_dxf
+
+    path = tmp_path / "cp.dxf"
+    write_dxf(strips, path, options=DxfOptions(crease="perforated"), title="t")
+    doc, bulk = _read_dxf(path)
+    full = ezdxf.readfile(path).modelspace()
+    want = {e.dxf.handle: (e.dxf.owner, e.dxf.layer, e.dxf.color, tuple(e.dxf.start)[:2] + tuple(e.dxf.end)[:2])
+            for e in full.query("LINE")}
+    got = {e.dxf.handle: (e.dxf.owner, e.dxf.layer, e.dxf.color, tuple(e.dxf.start)[:2] + tuple(e.dxf.end)[:2])
+           for e in doc.modelspace().query("LINE")}
+    n = len(bulk.segments)
+    assert n > 500 and len(got) == 1
+    got.update({h: (o, layer, int(c), tuple(s.ravel())) for h, o, layer, c, s in
+                zip(bulk.handles[:n], bulk.owners[:n], bulk.layers[:n], bulk.colours[:n], bulk.segments)})
+    assert got == want                                              # every coordinate equal, not close
+    texts = {e.dxf.handle: (e.dxf.owner, e.dxf.layer, e.dxf.color) for e in full.query("TEXT")}
+    parsed = {e.dxf.handle: (e.dxf.owner, e.dxf.layer, e.dxf.color) for e in doc.modelspace().query("TEXT")}
+    parsed.update({h: (o, layer, int(c)) for h, o, layer, c in
+                   zip(bulk.handles[n:], bulk.owners[n:], bulk.layers[n:], bulk.colours[n:])})
+    assert parsed == texts and len(bulk.handles) - n == len(texts) - 2          # the first and the title: ezdxf's
+
+
+# ----------------------------------------------------------------------- damage to a perforated file
+PERFORATED = DxfOptions(crease="perforated")
+LENGTH = "DXF creases on their layer with the design length (max error, mm)"
+
+
+def _damaged_text(pattern, tmp_path, damage, options=PERFORATED):
+    """Write sheet 0, apply ``damage`` to the file's text, verify."""
+    path = tmp_path / "cp.dxf"
+    write_dxf(pattern, path, options=options)
+    path.write_text(damage(path.read_text()))
+    return {name: c for name, c in _verify(pattern, path, options).items() if not c.passed}
+
+
+def _damaged_doc(pattern, tmp_path, damage, options=PERFORATED):
+    """Write sheet 0, re-save it through ezdxf after ``damage`` to its model space, verify."""
+    path = tmp_path / "cp.dxf"
+    write_dxf(pattern, path, options=options)
+    doc = ezdxf.readfile(path)
+    damage(doc.modelspace())
+    doc.saveas(path)
+    return {name: c for name, c in _verify(pattern, path, options).items() if not c.passed}
+
+
+def _cut_lines(msp, layer="MOUNTAIN"):
+    return list(msp.query(f'LINE[layer=="{layer}"]'))
+
+
+def test_verify_passes_an_undamaged_perforated_file_also_after_ezdxf_resaves_it(strips, tmp_path):
+    assert _damaged_doc(strips, tmp_path, lambda msp: None) == {}
+
+
+def test_verify_finds_a_perforation_cut_10_um_short(strips, tmp_path):
+    def shorten(msp):
+        e = _cut_lines(msp)[37]                                     # a cut in the middle of a crease
+        s, t = np.array(tuple(e.dxf.start)), np.array(tuple(e.dxf.end))
+        e.dxf.end = tuple(t - 0.01 * (t - s) / np.linalg.norm(t - s))
+    bad = _damaged_doc(strips, tmp_path, shorten)
+    assert list(bad) == [LENGTH] and bad[LENGTH].value == pytest.approx(0.01, rel=1e-6)     # a bridge 10 um long
+
+
+def test_verify_finds_a_perforation_cut_on_the_wrong_layer_missing_or_drawn_twice(strips, tmp_path):
+    def relayer(msp):
+        e = _cut_lines(msp)[5]
+        e.dxf.layer, e.dxf.color = "VALLEY", COLOUR_PROFILES["standard"]["VALLEY"]
+    assert LENGTH in _damaged_doc(strips, tmp_path, relayer)
+    assert LENGTH in _damaged_doc(strips, tmp_path, lambda msp: msp.delete_entity(_cut_lines(msp)[9]))
+
+    def double(msp):
+        e = _cut_lines(msp)[3]
+        msp.add_line(e.dxf.start, e.dxf.end, dxfattribs={"layer": "MOUNTAIN", "color": e.dxf.color,
+                                                         "linetype": "CONTINUOUS", "lineweight": 0})
+    assert "DXF segments drawn once (overlapping pairs)" in _damaged_doc(strips, tmp_path, double)
+
+
+def test_verify_finds_a_cut_off_the_sheet_outside_its_outline(strips, tmp_path):
+    W, _ = strips.sheet_mm
+
+    def off_sheet(msp):
+        msp.add_line((W - 1.0, 5.0), (W + 3.0, 5.0), dxfattribs={"layer": "NOTES", "color": 8,
+                                                                 "linetype": "CONTINUOUS", "lineweight": 0})
+    bad = _damaged_doc(strips, tmp_path, off_sheet)
+    assert bad["DXF geometry on the sheet (max overhang, mm)"].value == pytest.approx(3.0, abs=1e-9)
+    assert bad["DXF creases inside their outline (outside)"].value == 1
+
+
+def _nth_line(text, k):
+    """Start and end of the ``k``-th LINE entity's text (the next entity's start)."""
+    start = -1
+    for _ in range(k + 1):
+        start = text.index("\n  0\nLINE\n", start + 1)
+    return start + 1, text.index("\n  0\n", start + 1) + 1
+
+
+def test_verify_finds_an_entity_copied_in_the_text_and_a_number_that_is_not_one(strips, tmp_path):
+    def copy(text):
+        a, b = _nth_line(text, 20)
+        return text[:b] + text[a:b] + text[b:]                     # the same LINE, handle and all, twice
+    bad = _damaged_text(strips, tmp_path, copy)
+    assert bad["DXF re-read without audit errors (errors)"].value == 1
+    assert "DXF segments drawn once (overlapping pairs)" in bad
+
+    def garble(text):
+        a, b = _nth_line(text, 30)
+        return text[:a] + text[a:b].replace("\n 21\n", "\n 21\n1.2.3e", 1) + text[b:]
+    (check,) = _damaged_text(strips, tmp_path, garble).values()
+    assert check.name.startswith("DXF re-read (DXFStructureError")
+
+
+def test_verify_finds_a_label_on_a_layer_of_its_own(strips, tmp_path):
+    def relabel(text):
+        start = text.index("\n  0\nTEXT\n", text.index("\n  0\nTEXT\n") + 1) + 1       # the second label
+        return text[:start] + text[start:].replace("  8\nNOTES\n", "  8\nLABELS\n", 1)
+    bad = _damaged_text(strips, tmp_path, relabel)
+    assert bad["DXF entities LINE/LWPOLYLINE/TEXT on known layers with their layer's colour (others)"].value == 1

@@ -2,6 +2,7 @@
 comes from, and the isometry check against damage."""
 
 import copy
+import io
 import json
 
 import numpy as np
@@ -96,6 +97,9 @@ def test_write_fold_reads_back_what_it_wrote(design, tmp_path):
     w = write_fold(doc, tmp_path / "pattern.fold")
     assert w.paths == [str(tmp_path / "pattern.fold")] and [c.passed for c in w.checks] == [True]
     assert json.loads((tmp_path / "pattern.fold").read_text()) == json.loads(json.dumps(doc))
+    stream = io.StringIO()
+    json.dump(doc, stream)                                  # the streaming (pure Python) encoder: the same text
+    assert (tmp_path / "pattern.fold").read_text() == stream.getvalue()
 
 
 def test_write_fold_refuses_a_document_that_does_not_fold(design, tmp_path):

@@ -224,7 +224,7 @@ class Piece:
     def polygons(self):
         """Shapely polygons of the faces and the tabs (mm)."""
         tri = shapely.polygons(self.vertices[self.faces])
-        tabs = [shapely.Polygon(t.polygon) for t in self.tabs]
+        tabs = list(shapely.polygons(np.array([t.polygon for t in self.tabs]))) if self.tabs else []
         return tri, tabs
 
     def outline(self):
@@ -519,6 +519,8 @@ def _overlaps(polys):
     i, j = tree.query(polys, predicate="intersects")
     keep = i < j
     i, j = i[keep], j[keep]
+    inner = ~shapely.touches(polys[i], polys[j])            # touching (a shared edge): no area in common
+    i, j = i[inner], j[inner]
     if i.size == 0:
         return False
     area = shapely.area(shapely.intersection(polys[i], polys[j]))
@@ -530,21 +532,35 @@ def _seam_tab(piece, tab_mm, code, partner):
     """Glue tabs on the piece's right-hand boundary mountain creases."""
     W = piece.columns[1] - piece.columns[0]
     sel = np.flatnonzero((piece.kind == MOUNTAIN) & piece.boundary & (piece.edges[:, 0] % (W + 1) == W))
-    return [Tab(_tab_polygon(piece, e, tab_mm), int(e), code, partner.name) for e in sel]
+    return [Tab(poly, int(e), code, partner.name) for e, poly in zip(sel, _tab_polygons(piece, sel, tab_mm))]
 
 
-def _tab_polygon(piece, e, w):
-    """Trapezoid of width ``w`` on boundary edge ``e``, on the side away from the piece (45 degree ends)."""
-    p, q = piece.vertices[piece.edges[e]]
-    L = np.linalg.norm(q - p)
+def _tab_polygons(piece, edges, w):
+    """Trapezoids of width ``w`` on boundary edges ``edges`` (K,), on the side away from the piece: (K, 4, 2) mm.
+
+    45 degree ends; the width at most 0.45 of the edge, keeping the tab's far
+    edge at least 10 % of its base.
+    """
+    p, q = (piece.vertices[piece.edges[edges, k]] for k in (0, 1))
+    L = np.linalg.norm(q - p, axis=1)[:, None]
     u = (q - p) / L
-    face = np.flatnonzero(np.any(piece.faces[:, :, None] == piece.edges[e][None, None, :], axis=1).all(axis=1))[0]
-    centre = piece.vertices[piece.faces[face]].mean(axis=0)
-    nrm = np.array([-u[1], u[0]])
-    if np.dot(centre - p, nrm) > 0:
-        nrm = -nrm
-    w = min(w, 0.45 * L)              # keep the tab's far edge at least 10 % of its base
-    return np.array([p, q, q + w * nrm - w * u, p + w * nrm + w * u])
+    centre = piece.vertices[piece.faces[_face_of(piece, edges)]].mean(axis=1)
+    nrm = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    nrm = np.where((np.sum((centre - p) * nrm, axis=1) > 0)[:, None], -nrm, nrm)
+    w = np.minimum(w, 0.45 * L)
+    return np.stack([p, q, q + w * nrm - w * u, p + w * nrm + w * u], axis=1)
+
+
+def _face_of(piece, edges):
+    """The first face (lowest index) of the piece holding each of ``edges`` (K,)."""
+    V = len(piece.vertices)
+    f = piece.faces
+    corners = np.stack([f, np.roll(f, -1, axis=1)], axis=-1).reshape(-1, 2)      # the faces' edges, face by face
+    keys = np.min(corners, axis=1) * V + np.max(corners, axis=1)
+    order = np.argsort(keys, kind="stable")
+    e = piece.edges[edges]
+    at = np.searchsorted(keys[order], np.min(e, axis=1) * V + np.max(e, axis=1))
+    return order[at] // 3
 
 
 def _split_block(t, P, i0, i1, angles, lengths, tab_mm, one):
@@ -591,10 +607,10 @@ def _add_join_tabs(t, pieces, tab_mm, one):
         for p in (upper if on_upper else lower):
             ring = i + 1
             sel = np.flatnonzero((p.kind == RING) & (p.layer == ring))
-            for e in sel:
+            for e, poly in zip(sel, _tab_polygons(p, sel, tab_mm)):
                 k = int(p.vertex_id[p.edges[e, 0]] % t.n)
                 other = f"layer {i + 1 if on_upper else i + 2}"
-                p.tabs.append(Tab(_tab_polygon(p, e, tab_mm), int(e), f"J{ring}.{k + 1}", other))
+                p.tabs.append(Tab(poly, int(e), f"J{ring}.{k + 1}", other))
 
 
 def _add_labels(t, pieces, tab_mm):
@@ -613,6 +629,7 @@ def _add_labels(t, pieces, tab_mm):
                                   _edge_angle(*tab.polygon[:2])))
         own = {tb.edge for tb in p.tabs}
         W = p.columns[1] - p.columns[0]
+        centre = p.vertices[p.faces].mean(axis=(0, 1))
         for e in np.flatnonzero(p.boundary):
             if e in own:
                 continue
@@ -622,7 +639,7 @@ def _add_labels(t, pieces, tab_mm):
                 code = p.left_code if p.edges[e, 0] % (W + 1) == 0 else None
             if code:
                 a, b = p.vertices[p.edges[e]]
-                p.labels.append(Label(code, _inward(p, e, 1.5 * h), 0.6 * h, _edge_angle(a, b)))
+                p.labels.append(Label(code, _inward(p, e, centre, 1.5 * h), 0.6 * h, _edge_angle(a, b)))
 
 
 def _edge_angle(a, b):
@@ -630,11 +647,11 @@ def _edge_angle(a, b):
     return float((ang + 90.0) % 180.0 - 90.0)        # readable: never upside down
 
 
-def _inward(p, e, dist):
+def _inward(p, e, centre, dist):
+    """The point ``dist`` mm from the middle of edge ``e`` towards ``centre`` (the piece's centre of faces)."""
     a, b = p.vertices[p.edges[e]]
     u = (b - a) / np.linalg.norm(b - a)
     nrm = np.array([-u[1], u[0]])
-    centre = p.vertices[p.faces].mean(axis=(0, 1))
     if np.dot(centre - a, nrm) < 0:
         nrm = -nrm
     return 0.5 * (a + b) + dist * nrm

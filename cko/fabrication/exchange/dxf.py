@@ -14,11 +14,23 @@ the scale to :data:`cko.tolerances.DXF_LENGTH_ATOL_MM`, outlines closed and
 simple, creases inside their outline, no segment drawn twice, everything on
 the sheet.  A file that fails is deleted and :class:`~cko.errors.VerificationError`
 raised.
+
+Speed (a perforated 20 x 40 design has some 200 000 cuts): the document,
+its outlines and title are ezdxf's, but the crease LINEs and the TEXT labels
+are written as text in one piece, exactly as ezdxf writes them (the same
+bytes: :data:`_LINE_ENTITY`, :data:`_TEXT_ENTITY`), in the place and with the
+handles ezdxf would give them; the re-read cuts those entities out with a
+regular expression each and leaves the rest of the file, one entity of each
+kind included as a cross-check, to ezdxf's strict reader
+(:func:`_read_dxf`).  The checks are array operations over the segments.
 """
 
 from __future__ import annotations
 
+import io
+import itertools
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -34,8 +46,8 @@ from ...files import atomic_path
 from ...inputs import positive_number, shorten
 from .formats import Written
 
-__all__ = ["COLOUR_PROFILES", "DxfOptions", "write", "write_dxf", "verify_dxf", "perforation", "check_cuttable",
-           "kerf_problem"]
+__all__ = ["COLOUR_PROFILES", "DxfOptions", "write", "write_dxf", "verify_dxf", "perforation", "perforations",
+           "check_cuttable", "kerf_problem"]
 
 #: ACI colours per layer.  ``standard``: red mountain, blue valley (ORIPA,
 #: Origami Simulator), white/black cut.  ``red-cut``: for shops whose laser
@@ -121,25 +133,74 @@ def perforation(p, q, *, cut_mm, bridge_mm, margin_mm):
     Bridges are exactly ``bridge_mm``; ``k = max(1, round((span + bridge) /
     (cut + bridge)))`` cuts share ``span = |pq| - 2 margin`` so the first
     starts and the last ends exactly ``margin_mm`` from the vertices.
+    One crease of :func:`perforations`.
 
     Raises
     ------
     FabricationError
         The crease is too short to keep ``margin_mm`` clear at both ends.
     """
-    p, q = np.asarray(p, float), np.asarray(q, float)
-    L = float(np.linalg.norm(q - p))
-    span = L - 2.0 * margin_mm
-    if span <= 0.0:
-        raise FabricationError(f"a crease of {L:.3f} mm is too short to perforate with {margin_mm:g} mm clear of "
-                               "each vertex: use a smaller vertex margin, a larger scale or crease style 'line'")
-    k = max(1, int(round((span + bridge_mm) / (cut_mm + bridge_mm))))
-    if k > 1 and span - (k - 1) * bridge_mm <= 0.0:
-        k = 1
+    segments, _ = perforations(np.reshape(p, (1, 2)), np.reshape(q, (1, 2)), cut_mm=cut_mm, bridge_mm=bridge_mm,
+                               margin_mm=margin_mm)
+    return segments
+
+
+def perforations(p, q, *, cut_mm, bridge_mm, margin_mm):
+    """Cut segments of the perforated creases ``p[i] -> q[i]`` (mm), all at once.
+
+    Crease ``i`` of length ``L_i`` gets ``k_i`` cuts as in :func:`perforation`
+    (its cuts ``(span_i - (k_i - 1) bridge) / k_i`` long, ``span_i = L_i - 2
+    margin``); the arithmetic is that of one crease at a time, element by
+    element, so the endpoints are the same to the last bit.
+
+    Parameters
+    ----------
+    p, q : (C, 2) float
+        Ends of the creases, mm.
+    cut_mm, bridge_mm, margin_mm : float
+
+    Returns
+    -------
+    segments : (K, 2, 2) float
+        The cuts, mm, crease after crease, each crease's from ``p`` to ``q``.
+    crease : (K,) int
+        The crease of each cut.
+
+    Raises
+    ------
+    FabricationError
+        A crease is too short to keep ``margin_mm`` clear at both ends (the first one named).
+    """
+    p, q = np.asarray(p, float).reshape(-1, 2), np.asarray(q, float).reshape(-1, 2)
+    L = np.linalg.norm(q - p, axis=1)
+    k, span = _cut_counts(L, cut_mm, bridge_mm, margin_mm)
     cut = (span - (k - 1) * bridge_mm) / k
-    start = margin_mm + np.arange(k) * (cut + bridge_mm)
-    u = (q - p) / L
-    return np.stack([p + start[:, None] * u, p + (start + cut)[:, None] * u], axis=1)
+    crease = np.repeat(np.arange(len(p)), k)
+    index = np.arange(len(crease)) - np.repeat(np.cumsum(k) - k, k)        # 0 .. k_i - 1 along each crease
+    start = margin_mm + index * (cut + bridge_mm)[crease]
+    u = ((q - p) / L[:, None])[crease]
+    a = p[crease] + start[:, None] * u
+    b = p[crease] + (start + cut[crease])[:, None] * u
+    return np.stack([a, b], axis=1), crease
+
+
+def _cut_counts(L, cut_mm, bridge_mm, margin_mm):
+    """How many cuts perforate creases of lengths ``L`` (C,) mm, and the span ``L - 2 margin`` they share.
+
+    Raises
+    ------
+    FabricationError
+        A crease is too short to keep ``margin_mm`` clear at both ends (the first one named).
+    """
+    span = L - 2.0 * margin_mm
+    short = np.flatnonzero(~(span > 0.0))
+    if short.size:
+        raise FabricationError(f"a crease of {L[short[0]]:.3f} mm is too short to perforate with {margin_mm:g} mm "
+                               "clear of each vertex: use a smaller vertex margin, a larger scale or crease style "
+                               "'line'")
+    k = np.maximum(1, np.rint((span + bridge_mm) / (cut_mm + bridge_mm))).astype(np.int64)
+    k[(k > 1) & (span - (k - 1) * bridge_mm <= 0.0)] = 1
+    return k, span
 
 
 def _offset(outline, kerf_mm):
@@ -285,12 +346,16 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
     """
     check_cuttable(pattern, options)
     outlines, creases, layers, lengths, labels = _sheet_content(pattern, sheet, options)
-    doc = _document(pattern, outlines, creases, layers, labels, options, title)
+    segments, crease = _crease_segments(creases, layers, options)
+    doc, placeholder = _document(pattern, outlines, len(segments) + len(labels), options, title)
     auditor = doc.audit()
     if auditor.has_errors:
         raise VerificationError(f"{path}: ezdxf audit found {len(auditor.errors)} errors before writing")
+    text = _dxf_text(doc, placeholder, _bulk_entities(segments, layers[crease], labels, options.colour_map(),
+                                                      placeholder, doc.modelspace().block_record_handle))
     with atomic_path(path) as tmp:
-        doc.saveas(tmp)
+        with open(tmp, "w", encoding=doc.output_encoding, errors="dxfreplace") as f:    # as ezdxf's saveas
+            f.write(text)
         checks = verify_dxf(tmp, outlines=outlines, creases=creases, layers=layers, lengths=lengths,
                             sheet_mm=pattern.sheet_mm, options=options)
         bad = failed(checks)
@@ -322,8 +387,47 @@ def write(job, directory):
     return out
 
 
-def _document(pattern, outlines, creases, layers, labels, options, title):
-    """The ezdxf document of one sheet: layers, outlines, creases (lines or perforations), labels, title."""
+def _perforated(layers, options):
+    """Which creases, on ``layers`` (C,), are drawn as cuts: all but NOTES when the style is perforated."""
+    return (np.asarray(layers) != "NOTES") & (options.crease == "perforated")
+
+
+def _crease_segments(creases, layers, options):
+    """The LINE segments that draw the creases, crease after crease.
+
+    A crease is one segment, or its cuts (:func:`perforations`) when
+    perforated and not on NOTES.
+
+    Returns
+    -------
+    segments : (S, 2, 2) float
+        mm.
+    crease : (S,) int
+        The crease each segment draws (ascending).
+    """
+    creases = np.asarray(creases, float).reshape(-1, 2, 2)
+    perforate = _perforated(layers, options)
+    if not perforate.any():
+        return creases, np.arange(len(creases))
+    cuts, crease = perforations(creases[perforate, 0], creases[perforate, 1], cut_mm=options.cut_mm,
+                                bridge_mm=options.bridge_mm, margin_mm=options.vertex_margin_mm)
+    whole = np.flatnonzero(~perforate)
+    owner = np.concatenate([np.flatnonzero(perforate)[crease], whole])
+    order = np.argsort(owner, kind="stable")                  # crease order; cuts keep theirs from p to q
+    return np.concatenate([cuts, creases[whole]])[order], owner[order]
+
+
+def _document(pattern, outlines, bulk_count, options, title):
+    """The ezdxf document of one sheet: layers, outlines, a place for ``bulk_count`` entities, title.
+
+    The LINEs of the creases and the TEXT labels are not ezdxf entities
+    (hundreds of thousands of LINEs for a large perforated pattern): a POINT
+    stands where they go, and the handles they take (the POINT's and the
+    ``bulk_count - 1`` after it) are reserved, so :func:`_dxf_text` can put
+    them in its place exactly as ezdxf would have written them
+    (:func:`_bulk_entities`).  Returns ``(doc, placeholder)``, the POINT's
+    handle (None without bulk entities).
+    """
     colours = options.colour_map()
     doc = ezdxf.new("R2010", setup=True, units=ezdxf.units.MM)      # sets $INSUNITS = 4 (mm)
     doc.header["$MEASUREMENT"] = 1
@@ -336,25 +440,89 @@ def _document(pattern, outlines, creases, layers, labels, options, title):
 
     for outline in outlines:
         msp.add_lwpolyline(np.asarray(outline.exterior.coords)[:-1], format="xy", close=True, dxfattribs=attribs("CUT"))
-    for (p, q), layer in zip(creases, layers):
-        if options.crease == "line" or layer == "NOTES":
-            msp.add_line(p, q, dxfattribs=attribs(layer))
-        else:
-            for a, b in perforation(p, q, cut_mm=options.cut_mm, bridge_mm=options.bridge_mm,
-                                    margin_mm=options.vertex_margin_mm):
-                msp.add_line(a, b, dxfattribs=attribs(layer))
-    for lb in labels:
-        msp.add_text(lb.text, height=lb.height, rotation=lb.angle, dxfattribs=attribs("NOTES")).set_placement(
-            tuple(lb.xy), align=ezdxf.enums.TextEntityAlignment.MIDDLE_CENTER)
+    placeholder = None
+    if bulk_count:
+        placeholder = msp.add_point((0.0, 0.0), dxfattribs=attribs("NOTES")).dxf.handle
+        doc.entitydb.handles.reset("%X" % (int(placeholder, 16) + bulk_count))
     if title:
         _, H = pattern.sheet_mm
         msp.add_text(title, height=3.0, dxfattribs=attribs("NOTES")).set_placement(
             (2.0, H - 2.0), align=ezdxf.enums.TextEntityAlignment.TOP_LEFT)
-    return doc
+    return doc, placeholder
+
+
+#: One LINE entity of DXF R2010 as ezdxf writes it with explicit layer, colour, linetype CONTINUOUS and
+#: lineweight 0: handle (hex), owner handle, layer, ACI colour, start x, y and end x, y (shortest repr).
+_LINE_ENTITY = ("  0\nLINE\n  5\n%X\n330\n%s\n100\nAcDbEntity\n  8\n%s\n  6\nCONTINUOUS\n 62\n%d\n370\n0\n"
+                "100\nAcDbLine\n 10\n%r\n 20\n%r\n 30\n0.0\n 11\n%r\n 21\n%r\n 31\n0.0\n")
+
+
+#: One TEXT label (NOTES, middle centre) as ezdxf writes it: handle, owner, layer, colour, insert x, y, height,
+#: text, the rotation tag (:data:`_ROTATION`, none at 0), align point x, y.
+_TEXT_ENTITY = ("  0\nTEXT\n  5\n%X\n330\n%s\n100\nAcDbEntity\n  8\n%s\n  6\nCONTINUOUS\n 62\n%d\n370\n0\n"
+                "100\nAcDbText\n 10\n%r\n 20\n%r\n 30\n0.0\n 40\n%r\n  1\n%s\n%s 72\n1\n 11\n%r\n 21\n%r\n 31\n0.0\n"
+                "100\nAcDbText\n 73\n2\n")
+_ROTATION = " 50\n%r\n"
+
+
+def _bulk_entities(segments, layers, labels, colours, first_handle, owner):
+    """The DXF text of the crease LINEs and then the TEXT labels, handles from ``first_handle`` (hex) on."""
+    first = int(first_handle, 16)
+    return (_line_entities(segments, layers, colours, first, owner)
+            + _text_entities(labels, colours["NOTES"], first + len(segments), owner))
+
+
+def _text_entities(labels, colour, first, owner):
+    """The DXF text of the labels on NOTES, middle centre, handles from ``first`` on (as ezdxf's add_text)."""
+    out = []
+    for k, lb in enumerate(labels):
+        x, y = (float(v) for v in lb.xy)
+        angle = float(lb.angle)
+        out.append(_TEXT_ENTITY % (first + k, owner, "NOTES", colour, x, y, float(lb.height), lb.text,
+                                   _ROTATION % angle if angle != 0.0 else "", x, y))
+    return "".join(out)
+
+
+def _line_entities(segments, layers, colours, first, owner):
+    """The DXF text of LINE ``segments`` (S, 2, 2) mm on ``layers``, handles from ``first`` on.
+
+    Entity ``i`` is ``_LINE_ENTITY % (first + i, owner, layer, colour, x0,
+    y0, x1, y1)``, built as one join of the template's text and the fields
+    formatted column by column.
+    """
+    count = len(segments)
+    if not count:
+        return ""
+    t = re.split("%[Xsdr]", _LINE_ENTITY)                  # the text around the 8 fields
+    by_layer = {name: f"{t[1]}{owner}{t[2]}{name}{t[3]}{aci}{t[4]}" for name, aci in colours.items()}
+    pieces = [t[0]] * (11 * count)
+    pieces[1::11] = map("%X".__mod__, range(first, first + count))
+    pieces[2::11] = [by_layer[name] for name in np.asarray(layers).tolist()]
+    for k, column in enumerate(np.reshape(segments, (-1, 4)).T.tolist()):     # x0, y0, x1, y1
+        pieces[3 + 2 * k::11] = map(float.__repr__, column)
+        pieces[4 + 2 * k::11] = [t[5 + k]] * count
+    return "".join(pieces)
+
+
+def _dxf_text(doc, placeholder, entities):
+    """The DXF file of ``doc`` as ezdxf writes it, with the text of ``entities`` in place of the placeholder."""
+    stream = io.StringIO()
+    doc.write(stream)
+    text = stream.getvalue()
+    if placeholder is None:
+        return text
+    start = text.index(f"\n  0\nPOINT\n  5\n{placeholder}\n") + 1
+    end = text.index("\n  0\n", start) + 1                    # the next entity
+    return text[:start] + entities + text[end:]
 
 
 def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=DxfOptions()):
     """Re-read a DXF and compare it with what it should hold.
+
+    The file is read by ezdxf's strict reader, except the LINEs and TEXTs
+    written exactly as the writer writes them (:data:`_LINE_ENTITY`,
+    :data:`_TEXT_ENTITY`), which are parsed in bulk (:func:`_read_dxf`); the
+    checks are array operations on the segments read.
 
     Parameters
     ----------
@@ -374,40 +542,187 @@ def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=Dx
         outlines, everything on the sheet.
     """
     try:
-        doc = ezdxf.readfile(path)           # the strict reader: a structural fault is a failed check
+        doc, bulk = _read_dxf(path)          # the strict reader: a structural fault is a failed check
     except (OSError, ezdxf.DXFError) as exc:
         return [Check(f"DXF re-read ({type(exc).__name__}: {exc})", False, 1, 0)]
     atol = tol.DXF_LENGTH_ATOL_MM
     msp = doc.modelspace()
-    checks = _header_checks(doc, msp, options.colour_map())
+    checks = _header_checks(doc, msp, options.colour_map(), bulk)
     shapes = [shapely.Polygon(np.asarray(e.get_points("xy"))) for e in msp.query("LWPOLYLINE")]
     checks += _outline_checks(msp, shapes, outlines)
     lines = list(msp.query("LINE"))
-    seg = np.array([[(e.dxf.start.x, e.dxf.start.y), (e.dxf.end.x, e.dxf.end.y)] for e in lines]).reshape(-1, 2, 2)
-    checks.append(_crease_check(seg, np.array([e.dxf.layer for e in lines]), creases, layers, lengths, options, atol))
-    # nothing drawn twice: creases and outline edges pairwise share no length
-    allseg = np.concatenate([seg] + [np.stack([c[:-1], c[1:]], axis=1)
-                                     for c in (np.asarray(s.exterior.coords) for s in shapes)])
-    dup = _overlapping_pairs(allseg, atol)
+    seg = np.concatenate([np.array([[(e.dxf.start.x, e.dxf.start.y), (e.dxf.end.x, e.dxf.end.y)] for e in lines],
+                                   float).reshape(-1, 2, 2), bulk.segments])
+    seg_layer = np.array([e.dxf.layer for e in lines] + bulk.layers[:len(bulk.segments)], dtype=object)
+    creases = np.asarray(creases, float).reshape(-1, 2, 2)
+    owner = _owners(seg, creases, atol, _hint(len(lines), len(bulk.segments), creases, layers, options))
+    runs = _runs(seg, owner, creases)
+    checks.append(_crease_check(seg_layer, owner, runs, creases, np.asarray(layers, dtype=object), lengths, options,
+                                atol))
+    edges = [np.stack([c[:-1], c[1:]], axis=1) for c in (np.asarray(s.exterior.coords) for s in shapes)]
+    edges = np.concatenate(edges) if edges else np.empty((0, 2, 2))
+    spans, count = _spans(seg, owner, runs, creases)
+    dup = _drawn_twice(seg, runs, np.concatenate([spans, edges]), atol)
     checks.append(Check("DXF segments drawn once (overlapping pairs)", dup == 0, dup, 0))
     union = shapely.union_all(shapes).buffer(atol) if shapes else shapely.Polygon()
-    outside = int(np.sum(~shapely.covered_by(shapely.linestrings(seg), union))) if len(seg) else 0
+    outside = int(np.sum(count[~shapely.covered_by(shapely.linestrings(spans), union)])) if len(spans) else 0
     checks.append(Check("DXF creases inside their outline (outside)", outside == 0, outside, 0))
-    off = _overhang(allseg.reshape(-1, 2), sheet_mm)
+    off = _overhang(np.concatenate([seg, edges]).reshape(-1, 2), sheet_mm)
     checks.append(Check("DXF geometry on the sheet (max overhang, mm)", off <= atol, off, atol))
     return checks
 
 
-def _header_checks(doc, msp, colours):
-    """Units mm, no audit errors, only LINE/LWPOLYLINE/TEXT on known layers with their layer's colour."""
+@dataclass(frozen=True)
+class _Bulk:
+    """Entities of a DXF file parsed in bulk: the LINEs' ``segments`` (S, 2, 2) mm; ``layers``, ``colours``,
+    ``handles`` and ``owners`` of every entity parsed (the LINEs first, then the TEXTs)."""
+
+    segments: np.ndarray
+    layers: list
+    colours: np.ndarray
+    handles: list
+    owners: list
+
+
+_NOTHING = _Bulk(np.empty((0, 2, 2)), [], np.empty(0, int), [], [])
+_FLOAT = "([-+.0-9eE]+)"                  # then parsed by float(), as ezdxf does
+#: The common head of :data:`_LINE_ENTITY` and :data:`_TEXT_ENTITY` (``{}`` the type) as a pattern: handle,
+#: owner, layer, colour.
+_ENTITY = ("  0\n{}\n  5\n([0-9A-F]+)\n330\n([0-9A-F]+)\n100\nAcDbEntity\n  8\n([^\n]*)\n  6\nCONTINUOUS\n"
+           " 62\n([0-9]+)\n370\n0\n")
+#: :data:`_LINE_ENTITY` as a pattern, followed by the next entity (``0`` tag): 8 groups.
+_LINE_PATTERN = re.compile(_ENTITY.format("LINE") + f"100\nAcDbLine\n 10\n{_FLOAT}\n 20\n{_FLOAT}\n 30\n0\\.0\n"
+                           f" 11\n{_FLOAT}\n 21\n{_FLOAT}\n 31\n0\\.0\n(?=  0\n)")
+#: :data:`_TEXT_ENTITY` as a pattern: 11 groups (the rotation's None when absent).
+_TEXT_PATTERN = re.compile(_ENTITY.format("TEXT") + f"100\nAcDbText\n 10\n{_FLOAT}\n 20\n{_FLOAT}\n 30\n0\\.0\n"
+                           f" 40\n{_FLOAT}\n  1\n([^\n]*)\n(?: 50\n{_FLOAT}\n)? 72\n1\n 11\n{_FLOAT}\n 21\n{_FLOAT}\n"
+                           " 31\n0\\.0\n100\nAcDbText\n 73\n2\n(?=  0\n)")
+_ENTITIES = "  0\nSECTION\n  2\nENTITIES\n"
+_ENDSEC = "\n  0\nENDSEC\n"
+
+
+def _read_dxf(path):
+    """Read DXF ``path``: ``(doc, bulk)``, the ezdxf document and the entities parsed in bulk (:class:`_Bulk`).
+
+    The text is decoded as :func:`ezdxf.readfile` decodes it.  The LINEs and
+    TEXTs of the ENTITIES section written exactly as :data:`_LINE_ENTITY` and
+    :data:`_TEXT_ENTITY` (but the first of each) are cut out and parsed with
+    one regular expression each (:func:`_cut`); ezdxf's strict reader reads
+    the rest, the first of each kind included, and must read them as the
+    bulk parse does, or the whole file goes to ezdxf.  Binary or irregular
+    files go to ezdxf whole.
+
+    Raises
+    ------
+    OSError, ezdxf.DXFError
+        As :func:`ezdxf.readfile`.
+    """
+    from ezdxf.filemanagement import dxf_file_info
+    from ezdxf.lldxf.validator import is_binary_dxf_file, is_dxf_file
+
+    path = os.fspath(path)
+    if is_binary_dxf_file(path) or not is_dxf_file(path):
+        return ezdxf.readfile(path), _NOTHING
+    with open(path, encoding=dxf_file_info(path).encoding, errors="surrogateescape") as f:
+        text = f.read()
+    rest, lines, first_line = _cut(text, _LINE_PATTERN)
+    rest, texts, first_text = _cut(rest, _TEXT_PATTERN)
+    try:
+        xy = np.array(lines[4:], dtype=object).astype(float).T.reshape(-1, 2, 2)
+        for column in (texts[4:7] + texts[9:]):          # the TEXTs' numbers, as ezdxf would read them
+            np.array(column, dtype=object).astype(float)
+        np.array([r for r in texts[8] if r is not None], dtype=object).astype(float)
+        colours = np.array([int(c) for c in lines[3] + texts[3]], dtype=np.int64)
+    except (ValueError, OverflowError):                 # not a number: let ezdxf say so
+        return ezdxf.read(io.StringIO(text)), _NOTHING
+    doc = ezdxf.read(io.StringIO(rest))
+    if not (_same_line(doc.entitydb, first_line) and _same_text(doc.entitydb, first_text)):
+        return ezdxf.read(io.StringIO(text)), _NOTHING
+    return doc, _Bulk(xy, lines[2] + texts[2], colours, lines[0] + texts[0], lines[1] + texts[1])
+
+
+def _cut(text, pattern):
+    """``(rest, columns, first)``: ``text`` without the entities ``pattern`` matches but the first, their
+    fields column by column (lists of str), and the first one's fields (None without).
+
+    Only within the ENTITIES section and only at tag boundaries (every
+    piece of text between the entities cut out is whole lines, an even
+    number of them); otherwise nothing is cut.
+    """
+    nothing = text, [[] for _ in range(pattern.groups)], None
+    head = text.find(_ENTITIES)
+    end = text.find(_ENDSEC, head) + 1                  # the ENDSEC tag: the entities end before it
+    if head < 0 or end <= 0 or (head and text[head - 1] != "\n") or text.count("\n", 0, head) % 2:
+        return nothing
+    body, close = head + len(_ENTITIES), end + len("  0\n")           # close: after ENDSEC's code line
+    first = pattern.search(text, body, close)
+    if first is None or not _whole_lines(text, body, first):
+        return nothing
+    parts = pattern.split(text[first.end():close])
+    stride = pattern.groups + 1
+    gaps = parts[::stride]
+    gaps[-1] = gaps[-1][:end - close]                   # without ENDSEC's code line
+    if any(g.count("\n") % 2 or g[-1] != "\n" for g in filter(None, gaps)):
+        return nothing
+    columns = [parts[k::stride] for k in range(1, stride)]
+    return text[:first.end()] + "".join(gaps) + text[end:], columns, first.groups()
+
+
+def _whole_lines(text, start, match):
+    """Whether ``match`` starts a tag: an even number of whole lines lie between ``start`` (a tag) and it."""
+    return (match.start() == start or text[match.start() - 1] == "\n") and text.count("\n", start,
+                                                                                     match.start()) % 2 == 0
+
+
+def _same_entity(entity, kind, fields):
+    """Whether ezdxf read ``entity`` as a ``kind`` with the bulk parse's handle, owner, layer and colour."""
+    return (entity is not None and entity.dxftype() == kind
+            and (entity.dxf.handle, entity.dxf.owner, entity.dxf.layer, entity.dxf.color)
+            == (fields[0], fields[1], fields[2], int(fields[3])))
+
+
+def _same_line(db, fields):
+    """Whether ezdxf read the first bulk LINE (``fields``, or None: no LINE) as the bulk parse does."""
+    if fields is None:
+        return True
+    e = db.get(fields[0])
+    x0, y0, x1, y1 = (float(v) for v in fields[4:])
+    return _same_entity(e, "LINE", fields) and (tuple(e.dxf.start), tuple(e.dxf.end)) == ((x0, y0, 0.0),
+                                                                                          (x1, y1, 0.0))
+
+
+def _same_text(db, fields):
+    """Whether ezdxf read the first bulk TEXT (``fields``, or None: no TEXT) as the bulk parse does."""
+    if fields is None:
+        return True
+    e = db.get(fields[0])
+    x, y, height, text, angle, ax, ay = fields[4:]
+    return _same_entity(e, "TEXT", fields) and (
+        (tuple(e.dxf.insert), e.dxf.height, e.dxf.text, e.dxf.rotation, tuple(e.dxf.align_point), e.dxf.halign,
+         e.dxf.valign) == ((float(x), float(y), 0.0), float(height), text, float(angle or 0.0),
+                           (float(ax), float(ay), 0.0), 1, 2))
+
+
+def _header_checks(doc, msp, colours, bulk):
+    """Units mm, no audit errors, only LINE/LWPOLYLINE/TEXT on known layers with their layer's colour.
+
+    The entities parsed in bulk count as audit errors when they do not
+    belong to the model space or share a handle; as bad entities like the
+    others.
+    """
     auditor = doc.audit()
-    bad_entities = [e for e in msp if e.dxftype() not in ("LINE", "LWPOLYLINE", "TEXT")
-                    or e.dxf.layer not in colours or e.dxf.color != colours[e.dxf.layer]]
+    bad_entities = sum(1 for e in msp if e.dxftype() not in ("LINE", "LWPOLYLINE", "TEXT")
+                       or e.dxf.layer not in colours or e.dxf.color != colours[e.dxf.layer])
+    layer_colours = np.fromiter(map(colours.get, bulk.layers, itertools.repeat(-1)), int, len(bulk.layers))
+    bad_entities += int(np.sum(layer_colours != bulk.colours))
+    handles = set(bulk.handles)
+    errors = len(auditor.errors) + len(bulk.owners) - bulk.owners.count(msp.block_record_handle)
+    errors += len(bulk.handles) - len(handles) + len(handles.intersection(doc.entitydb.keys()))
     return [Check("DXF units are mm ($INSUNITS = 4; value is $INSUNITS)", doc.header.get("$INSUNITS") == 4,
                   doc.header.get("$INSUNITS", 0), 4),
-            Check("DXF re-read without audit errors (errors)", not auditor.has_errors, len(auditor.errors), 0),
+            Check("DXF re-read without audit errors (errors)", errors == 0, errors, 0),
             Check("DXF entities LINE/LWPOLYLINE/TEXT on known layers with their layer's colour (others)",
-                  not bad_entities, len(bad_entities), 0)]
+                  bad_entities == 0, bad_entities, 0)]
 
 
 def _outline_checks(msp, shapes, outlines):
@@ -435,50 +750,152 @@ def _overhang(points, sheet_mm):
     return float(max(0.0, -points.min(), (points[:, 0] - W).max(), (points[:, 1] - H).max()))
 
 
-def _crease_check(seg, seg_layer, creases, layers, lengths, options, atol):
-    """Every expected crease present once on its layer with its design length; no stray segment."""
+def _distance_to_segments(x, a, b):
+    """Distance (mm) of points ``x`` (K, 2) from segments ``a -> b`` (K, 2) each."""
+    d = b - a
+    t = np.clip(np.einsum("ij,ij->i", x - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), np.finfo(float).tiny),
+                0.0, 1.0)
+    return np.linalg.norm(x - (a + t[:, None] * d), axis=1)
+
+
+def _hint(read, bulk, creases, layers, options):
+    """Likely crease of each segment read (ezdxf's ``read`` LINEs, then ``bulk`` LINEs), -1 for no guess.
+
+    In a file as written, the bulk LINEs are the segments of
+    :func:`_crease_segments` in order (each crease's as many as
+    :func:`_cut_counts` says) but the first, which ezdxf read.
+    """
+    hint = np.full(read + bulk, -1)
+    count = np.ones(len(creases), np.int64)
+    perforate = _perforated(layers, options)
+    try:
+        count[perforate] = _cut_counts(np.linalg.norm(creases[perforate, 1] - creases[perforate, 0], axis=1),
+                                       options.cut_mm, options.bridge_mm, options.vertex_margin_mm)[0]
+    except FabricationError:                # creases too short to perforate: no guess
+        return hint
+    guess = np.repeat(np.arange(len(creases)), count)[1:1 + bulk]
+    hint[read:read + len(guess)] = guess
+    return hint
+
+
+def _owners(seg, creases, atol, hint):
+    """The crease each segment lies on, both its ends within ``atol``: ``(S,)`` index, -1 for none or several.
+
+    A segment on its ``hint`` crease is that crease's (two creases can share
+    a segment only by overlapping, which the drawn-once check finds: their
+    spans overlap); the others are searched among all creases.
+    """
+    owner = np.full(len(seg), -1)
+    if not len(seg) or not len(creases):
+        return owner
+    guessed = np.flatnonzero(hint >= 0)
+    on = _on_crease(seg[guessed], creases[hint[guessed]], atol)
+    owner[guessed[on]] = hint[guessed[on]]
+    rest = np.flatnonzero(owner < 0)
+    if not rest.size:
+        return owner
+    tree = shapely.STRtree(shapely.linestrings(creases))
+    i, c = tree.query(shapely.points(seg[rest].mean(axis=1)), predicate="dwithin", distance=atol)
+    on = _on_crease(seg[rest[i]], creases[c], atol)
+    count = np.bincount(i[on], minlength=len(rest))
+    found = np.full(len(rest), -1)
+    found[i[on]] = c[on]
+    owner[rest] = np.where(count == 1, found, -1)
+    return owner
+
+
+def _on_crease(seg, creases, atol):
+    """Whether both ends of each segment (K, 2, 2) lie within ``atol`` of its crease (K, 2, 2)."""
+    a, b = creases[:, 0], creases[:, 1]
+    return (_distance_to_segments(seg[:, 0], a, b) <= atol) & (_distance_to_segments(seg[:, 1], a, b) <= atol)
+
+
+def _runs(seg, owner, creases):
+    """The segments on each crease in order along it: ``(index, crease, t)``.
+
+    ``index`` (K,) the owned segments, sorted by crease and then by start;
+    ``crease`` (K,) their creases; ``t`` (K, 2) where each begins and ends
+    along its crease from its first vertex, mm (``t[:, 0] <= t[:, 1]``).
+    """
+    index = np.flatnonzero(owner >= 0)
+    crease = owner[index]
+    p = creases[crease, 0]
+    d = creases[crease, 1] - p
+    u = d / np.linalg.norm(d, axis=1)[:, None]
+    t = np.sort(np.einsum("kjd,kd->kj", seg[index] - p[:, None], u), axis=1)
+    order = np.lexsort((t[:, 0], crease))
+    return index[order], crease[order], t[order]
+
+
+def _crease_check(seg_layer, owner, runs, creases, layers, lengths, options, atol):
+    """Every expected crease present once on its layer with its design length; no stray segment.
+
+    A line crease must be one segment of its length; a perforated one cuts
+    that span its length less the two vertex margins, bridges of
+    ``bridge_mm`` and at least the margin clear of each vertex.
+    """
     name = "DXF creases on their layer with the design length (max error, mm)"
-    creases = np.asarray(creases, float)
     if len(creases) == 0:
         return Check(name, True, 0.0, atol)
-    cl = shapely.linestrings(creases)
-    tree = shapely.STRtree(cl)
-    mid = shapely.points(seg.mean(axis=1))
-    idx_seg, idx_cr = tree.query(mid, predicate="dwithin", distance=atol)
-    # each segment must lie on exactly one crease, with both ends on it
-    owner = np.full(len(seg), -1)
-    d0 = shapely.distance(shapely.points(seg[idx_seg, 0]), cl[idx_cr])
-    d1 = shapely.distance(shapely.points(seg[idx_seg, 1]), cl[idx_cr])
-    on = (d0 <= atol) & (d1 <= atol)
-    owner_count = np.bincount(idx_seg[on], minlength=len(seg))
-    owner[idx_seg[on]] = idx_cr[on]
-    stray = int(np.sum(owner_count != 1))
-    wrong_layer = int(np.sum((owner >= 0) & (seg_layer != layers[np.maximum(owner, 0)])))
-    worst = 0.0
-    margin = options.vertex_margin_mm
-    perforated = options.crease == "perforated"
-    for c in range(len(creases)):
-        mine = np.flatnonzero(owner == c)
-        if len(mine) == 0:
-            worst = np.inf
-            break
-        p, q = creases[c]
-        L = np.linalg.norm(q - p)
-        u = (q - p) / L
-        t = np.sort((seg[mine] - p) @ u, axis=1)
-        t = t[np.argsort(t[:, 0])]
-        if perforated and layers[c] != "NOTES":
-            length = (t[-1, 1] - t[0, 0]) + 2.0 * margin      # the crease the perforation stands for
-            gaps = t[1:, 0] - t[:-1, 1]
-            clear = min(t[0, 0], L - t[-1, 1])
-            err = max(abs(length - lengths[c]),
-                      float(np.max(np.abs(gaps - options.bridge_mm))) if len(gaps) else 0.0,
-                      max(0.0, margin - clear))
-        else:
-            err = abs(t[-1, 1] - t[0, 0] - lengths[c]) if len(mine) == 1 else np.inf
-        worst = max(worst, float(err))
+    stray = int(np.sum(owner < 0))
+    mine = owner >= 0
+    wrong_layer = int(np.sum(seg_layer[mine] != layers[owner[mine]]))
+    _, crease, t = runs
+    count = np.bincount(crease, minlength=len(creases))
+    worst = np.inf
+    if np.all(count > 0):
+        first = np.cumsum(count) - count
+        lo, hi = t[first, 0], t[first + count - 1, 1]
+        L = np.linalg.norm(creases[:, 1] - creases[:, 0], axis=1)
+        gap_error = np.zeros(len(t))
+        same = crease[1:] == crease[:-1]
+        gap_error[1:][same] = np.abs((t[1:, 0] - t[:-1, 1])[same] - options.bridge_mm)
+        margin = options.vertex_margin_mm
+        perforated = np.maximum.reduce([np.abs((hi - lo) + 2.0 * margin - lengths),
+                                        np.maximum.reduceat(gap_error, first),
+                                        np.maximum(0.0, margin - np.minimum(lo, L - hi))])
+        line = np.where(count == 1, np.abs(hi - lo - lengths), np.inf)
+        err = np.where(_perforated(layers, options), perforated, line)
+        worst = float(np.max(err))
     passed = stray == 0 and wrong_layer == 0 and worst <= atol
     return Check(name, passed, worst if stray == 0 and wrong_layer == 0 else np.inf, atol)
+
+
+def _spans(seg, owner, runs, creases):
+    """What the segments cover: the stretch of each crease from its first cut's start to its furthest end, then
+    every segment on no single crease; ``(spans (N, 2, 2) mm, count (N,))``, ``count`` the segments of each."""
+    _, crease, t = runs
+    first = np.flatnonzero(np.r_[True, crease[1:] != crease[:-1]]) if len(crease) else np.empty(0, int)
+    c = crease[first]
+    p = creases[c, 0]
+    d = creases[c, 1] - p
+    u = d / np.linalg.norm(d, axis=1)[:, None]
+    lo = t[first, 0]
+    hi = np.maximum.reduceat(t[:, 1], first) if len(first) else np.empty(0)
+    spans = np.stack([p + lo[:, None] * u, p + hi[:, None] * u], axis=1)
+    count = np.diff(np.r_[first, len(crease)])
+    stray = seg[owner < 0]
+    return np.concatenate([spans, stray]), np.concatenate([count, np.ones(len(stray), int)])
+
+
+def _drawn_twice(seg, runs, others, atol):
+    """Pairs of segments sharing a stretch longer than ``atol``: on one crease, or among ``others`` (N, 2, 2).
+
+    ``others`` holds the spans of the creases (:func:`_spans`), the stray
+    segments and the outline edges: a segment sharing a stretch with one of
+    another crease or with an outline edge makes its span share it.  On one
+    crease, the segments longer than ``atol`` in order along it overlap
+    somewhere only if two consecutive ones do; the creases where they do are
+    counted pair by pair.
+    """
+    index, crease, t = runs
+    long = t[:, 1] - t[:, 0] > atol
+    index, crease, t = index[long], crease[long], t[long]
+    shared = np.minimum(t[:-1, 1], t[1:, 1]) - t[1:, 0]
+    overlapping = np.zeros(crease.max(initial=-1) + 1, bool)
+    overlapping[crease[1:][(crease[1:] == crease[:-1]) & (shared > atol)]] = True
+    within = _overlapping_pairs(seg[index[overlapping[crease]]], atol)
+    return within + _overlapping_pairs(others, atol)
 
 
 def _overlapping_pairs(seg, atol):

@@ -164,7 +164,7 @@ def write_fold(doc, path):
 
     with atomic_path(path) as tmp:
         with open(tmp, "w") as f:
-            json.dump(doc, f)
+            f.write(json.dumps(doc))        # the same text as json.dump, from the C encoder (dump streams in Python)
         with open(tmp) as f:
             check = fold_isometry(json.load(f))
         if not check.passed:
