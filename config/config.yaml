@@ -16,3 +16,10 @@ figures: true
 # model, the compression path, barriers, "bistable up to K"): outputs/<design>/simulation.json.
 # Opt-in: about 1 s per one-layer design and 3-10 s per multilayer one on this machine.
 simulate: false
+
+# Entries per job: each job solves and fabricates about this many entries in one Python process (at
+# least min_batches jobs, so small catalogs still use every core).  An entry is rebuilt only when its
+# spec, cko or a library changed; rebuild: true builds every entry of every batch that runs.
+batch_size: 50
+min_batches: 4
+rebuild: false

@@ -269,3 +269,12 @@ PAPER_DESIGNS = {
     "fig12a": _energy("fig12a", 10, [(0.6, 0.0, 1e-4), (0.4, 0.0, 5e-4)], 40.0),
     "fig12b": _energy("fig12b", 8, [(0.8, 0.0, 6e-4), (0.6, 0.0, 1e-3), (0.4, 0.0, 2e-3)], 40.0),
 }
+
+
+def svg_texts(path):
+    """The words of every ``<text>`` of the SVG file ``path``, read with an XML parser (raises if it is not XML)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    assert root.tag == "{http://www.w3.org/2000/svg}svg", root.tag
+    return " ".join(t.text or "" for t in root.iter("{http://www.w3.org/2000/svg}text"))

@@ -5,7 +5,7 @@ import threading
 
 import numpy as np
 import pytest
-from common import valley_barrier
+from common import svg_texts, valley_barrier
 
 import cko.design
 from cko.errors import BusyError
@@ -75,14 +75,14 @@ def test_fabricate_then_a_refused_request_removes_what_the_first_run_made(tmp_pa
     made = fabricate_entry(d, scale_mm=10.0, solid="none")
     assert made["status"] == "ok" and made["reason"] == ""
     assert _as_json(made) == _on_disk(d, "fabrication.json")
-    assert "crease_pattern.dxf" in made["files"] and "pattern.png" in made["files"]
+    assert "crease_pattern.dxf" in made["files"] and "pattern.svg" in made["files"]
     assert all((d / f).is_file() for f in made["files"])
     refused = fabricate_entry(d, scale_mm=1e5)                          # far too large for any sheet
     assert refused["status"] == "fabrication refused" and refused["files"] == []
     assert _as_json(refused) == _on_disk(d, "fabrication.json")
     assert not (d / "crease_pattern.dxf").exists() and not (d / "pattern.fold").exists()
-    for png in ("pattern.png", "model.png"):                             # placeholders saying why
-        assert (d / png).read_bytes()[:8] == PNG
+    for picture in ("pattern.svg", "model.svg"):                         # placeholders saying why
+        assert "is too large" in svg_texts(d / picture) and f"no {picture[:-4]} preview" in svg_texts(d / picture)
 
 
 def test_a_design_not_made_is_skipped_with_placeholders(tmp_path):
@@ -91,8 +91,8 @@ def test_a_design_not_made_is_skipped_with_placeholders(tmp_path):
     record = fabricate_entry(d)
     assert record["status"] == "skipped" and record["reason"].startswith("design infeasible: ")
     assert record["name"] == "tall" and record["files"] == []
-    assert sorted(p.name for p in d.iterdir()) == ["design.json", "fabrication.json", "model.png", "pattern.png"]
-    assert (d / "model.png").read_bytes()[:8] == PNG
+    assert sorted(p.name for p in d.iterdir()) == ["design.json", "fabrication.json", "model.svg", "pattern.svg"]
+    assert "design infeasible" in svg_texts(d / "model.svg")
 
 
 def test_a_directory_without_a_design_is_a_refused_fabrication(tmp_path):

@@ -20,6 +20,7 @@ import pytest
 import cko.model.analysis
 import cko.pipeline.batch
 import cko.design
+from common import svg_texts
 from test_workflow import copy_project
 
 GOOD = {"kind": "energy", "n": 6, "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1.0e-3}],
@@ -85,17 +86,18 @@ def test_a_catalog_with_failing_entries_runs_to_the_end(tmp_path):
                       "unit-good": "ok", "unit-boom": "error"}, status
     assert "surface.radius" in rows["overflow"]["reason"] and "surface.radius" in rows["recursion"]["reason"]
     assert "RuntimeError" in rows["boom"]["reason"] and "injected fault for boom" in rows["boom"]["reason"]
-    log = (d / "outputs/logs/solve_design/boom.log").read_text()
+    log = "\n".join(p.read_text() for p in sorted((d / "outputs/logs/batches").glob("*.log")))   # the batches' logs
     assert "Traceback" in log and "RuntimeError: injected fault for boom" in log
+    assert "boom: error, built" in log and "good: ok, built" in log            # a line per entry
     boom = json.loads((d / "outputs/boom/design.json").read_text())
     assert boom["status"] == "error" and boom["spec"]["name"] == "boom"
     fab = json.loads((d / "outputs/boom/fabrication.json").read_text())
     assert fab["status"] == "skipped"                       # nothing to fabricate; the previews say why
-    assert (d / "outputs/boom/pattern.png").stat().st_size > 0
+    assert "RuntimeError" in svg_texts(d / "outputs/boom/pattern.svg")
     assert (d / "outputs/good/crease_pattern.dxf").is_file()
     unit = json.loads((d / "outputs/unit-boom/analysis.json").read_text())
     assert unit["status"] == "error" and "injected fault in the unit analysis" in unit["reason"]
-    assert "Traceback" in (d / "outputs/logs/analyze_unit/unit-boom.log").read_text()
+    assert "injected fault in the unit analysis" in log
 
 
 @pytest.mark.parametrize("stage", ["solve", "analyze"])

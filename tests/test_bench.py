@@ -138,6 +138,19 @@ def test_simulation_records_agree_with_the_reduced_model(quick):
         assert r["error"] <= 1.000001e-8 and r["extra"]["stop"] == "all layers folded" and r["sizes"]["dof"] > 0
 
 
+@pytest.mark.slow
+def test_workflow_records_a_complete_batch_and_a_rerun_of_one_entry(quick):
+    _, doc, _ = quick
+    (r,) = [r for r in doc["records"] if r["section"] == "workflow"]
+    x = r["extra"]
+    assert x["entries"] == r["sizes"]["entries"] == sum(x["statuses"].values()) == 20
+    assert "error" not in x["statuses"] and x["statuses"].get("ok", 0) >= 15       # a bug is never a status here
+    assert x["rerun"]["rebuilt"] == [x["rerun"]["changed"]]                       # only what changed is rebuilt
+    assert {"summarize", "build_batch_<k>"} <= set(x["rules"]) and x["jobs"] == sum(v["jobs"] for v in x["rules"].values())
+    assert x["entries_per_s"] == pytest.approx(20 / r["seconds"], rel=1e-12) and x["max_rss_mb"] > 50
+    assert {"solve + checks", "dxf", "preview", "crease pattern"} <= set(x["outputs"])
+
+
 def test_unknown_suite_is_refused_with_exit_2(tmp_path):
     p = subprocess.run([sys.executable, "-m", "cko", "bench", "--quick", "--out", str(tmp_path / "b"),
                         "--suites", "solvers,nonsense"], capture_output=True, text=True, timeout=120)

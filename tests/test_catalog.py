@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 import yaml
-from common import valley_barrier
+from common import svg_texts, valley_barrier
 
 from cko import FabricationError, SpecError, solve
 from cko.pipeline.batch import analyze_entry, fabricate_entry, solve_entry
@@ -69,7 +69,7 @@ def test_batch_entries_record_every_outcome_without_raising(tmp_path):
     assert fabricate_entry(tmp_path / "ok")["status"] == "ok"
     skipped = fabricate_entry(tmp_path / "far")
     assert skipped["status"] == "skipped" and "design infeasible" in skipped["reason"]
-    assert (tmp_path / "far" / "pattern.png").read_bytes()[:4] == b"\x89PNG"          # a placeholder
+    assert "design infeasible" in svg_texts(tmp_path / "far" / "pattern.svg")           # a placeholder
     with pytest.raises(FabricationError, match="was not made .infeasible"):
         fabricate(tmp_path / "far")
     # a request that cannot be met is recorded, not raised

@@ -11,9 +11,7 @@ import math
 import os
 import re
 import tempfile
-from contextlib import contextmanager
 from fractions import Fraction
-from unittest import mock
 
 import numpy as np
 import pytest
@@ -114,7 +112,7 @@ def test_a_scale_too_small_to_cut_is_refused_with_the_smallest_that_is_not(desig
     lo = _number(r"at least ([0-9.e-]+) mm per unit", line)
     feature, _ = smallest_feature(small)
     assert lo * feature >= MIN_FEATURE_MM and lo == pytest.approx(scale_range(small)[0], rel=1e-3)
-    with tempfile.TemporaryDirectory() as work, _no_previews():
+    with tempfile.TemporaryDirectory() as work:
         assert fabricate_design(small, work, options=FabricationOptions(scale_mm=lo, solid="none")).passed
         with pytest.raises(FabricationError, match="'scale_mm' = .* is too small"):
             fabricate_design(small, work, options=FabricationOptions(scale_mm=0.99 * lo, solid="none"))
@@ -270,17 +268,6 @@ def test_options_keep_numbers_as_floats():
 
 
 # ----------------------------------------------------------------------------- fuzzing
-@contextmanager
-def _no_previews():
-    """Previews take no option but the scale (fabricated for real by the CLI tests): skip their 0.4 s."""
-    def touch(*args, **kwargs):                   # the smallest file the PNG format's check accepts
-        with open(args[1], "wb") as f:
-            f.write(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + (1).to_bytes(4, "big") * 2)
-
-    with mock.patch("cko.fabrication.preview.plot_pattern", touch), mock.patch("cko.fabrication.preview.plot_model", touch):
-        yield
-
-
 PLAUSIBLE = st.floats(min_value=-2.0, max_value=3.0).map(lambda e: 10.0 ** e)   # 0.01 .. 1000, log-uniform
 NUMBERS = st.one_of(
     PLAUSIBLE, PLAUSIBLE, PLAUSIBLE,
@@ -301,7 +288,7 @@ SOLID_OPTIONS = {"thickness_mm": "hinged", "gap_mm": "hinged", "web_mm": "hinged
 
 def _fabricate_any(t, fabrication):
     """Options from a spec block, then fabricate_design: succeeds (every check passed) or one-line FabricationError."""
-    with tempfile.TemporaryDirectory() as work, _no_previews():
+    with tempfile.TemporaryDirectory() as work:
         try:
             result = fabricate_design(t, work, options=FabricationOptions.from_spec({"fabrication": fabrication}))
         except FabricationError as exc:

@@ -215,8 +215,8 @@ def test_fabricate_builds_each_geometry_once(monkeypatch, tmp_path, surface):
     result = fabricate(d, scale_mm=5.0)                     # non-developable: shell solid by default
     assert result.passed
     names = {os.path.basename(p) for p in result.files}
-    assert names >= {"model.stl", "pattern.png", "model.png", "pattern.fold"}
-    # 3D geometry: each piece of each state once, deployed shared by the pattern, model.png and the solid
+    assert names >= {"model.stl", "pattern.svg", "model.svg", "pattern.fold"}
+    # 3D geometry: each piece of each state once, deployed shared by the pattern, model.svg and the solid
     assert _one_run_geometry(calls).builds == BOTH_STATES_ONCE
     assert calls.count["crease pattern"] == 1               # FOLD and the previews reuse it
     # one union per piece's outline (nesting, checks, DXF, preview share it), one per DXF check of what it re-read
@@ -258,7 +258,7 @@ def test_fabricate_without_solid_builds_no_solid(monkeypatch, tmp_path, surface)
     for label in SOLID_BUILDERS:
         assert calls.count[label] == 0, label
     assert calls.count["crease pattern"] == 1
-    assert _one_run_geometry(calls).builds == BOTH_STATES_ONCE      # model.png: deployed and folded
+    assert _one_run_geometry(calls).builds == BOTH_STATES_ONCE      # model.svg: deployed and folded
 
 
 def test_fold_file_reuses_the_pattern_and_the_shared_vertices(monkeypatch, surface):
@@ -280,8 +280,8 @@ def test_previews_use_only_what_they_are_given(monkeypatch, tmp_path, surface):
     geometry.facet_mesh(1), geometry.facet_mesh(2)
     before = geometry.builds.copy()
     calls = _counting(monkeypatch)
-    cko.fabrication.preview.plot_pattern(cp, tmp_path / "p.png")
-    cko.fabrication.preview.plot_model(t, tmp_path / "m.png", scale_mm=5.0, geometry=geometry)
+    cko.fabrication.preview.pattern_svg(cp)
+    cko.fabrication.preview.model_svg(t, scale_mm=5.0, geometry=geometry)
     assert sum(calls.count.values()) == 0, dict(calls.count)
     assert calls.geometries == [] and geometry.builds == before
 
@@ -388,7 +388,7 @@ def test_profile_section_quick(tmp_path):
     stages = [r for r in sec.records if r.method != "total"]
     total = next(r for r in sec.records if r.method == "total")
     assert {"spec + solve", "checks", "crease pattern", "DXF write", "DXF verify (re-read)",
-            "previews: pattern.png", "previews: model.png (drawing)", "solid booleans (union, end cut)",
+            "previews: pattern.svg", "previews: model.svg (drawing)", "solid booleans (union, end cut)",
             "solid verification", "STL/3MF write + re-read"} <= {r.method for r in stages}
     attributed = sum(r.seconds for r in stages)
     assert attributed <= total.seconds * (1 + 1e-9)         # exclusive times: nothing counted twice
@@ -397,6 +397,6 @@ def test_profile_section_quick(tmp_path):
     assert not total.extra["failed_checks"]
     calls = total.extra["geometry_calls"]
     assert calls["crease pattern (shared)"]["crease pattern"] == 1
-    assert "solid" not in calls.get("model.png", {}) and calls["model.stl + model.3mf"]["solid"] == 1
-    assert "facet mesh (deployed)" not in calls["model.stl + model.3mf"]     # shared with model.png
+    assert "solid" not in calls.get("model.svg", {}) and calls["model.stl + model.3mf"]["solid"] == 1
+    assert "facet mesh (deployed)" not in calls["model.stl + model.3mf"]     # shared with model.svg
     assert "No output builds geometry it does not use." in sec.markdown

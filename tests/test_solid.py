@@ -34,7 +34,8 @@ from cko.fabrication.solid import (
 )
 from cko.fabrication.exchange.stl import can_write_3mf, write_solid
 from cko.fabrication.solid.truss import _bar_frames, _truss_flat, _truss_stars
-from cko.fabrication.solid.volume import _hulls_of, _prismatoids, _union_volume_quadrature
+from cko.fabrication.solid.volume import (_VOLUME_SAMPLES, _VOLUME_SAMPLES_PILOT, _hulls_of, _prismatoids,
+                                         _union_volume_quadrature, samples_for_tolerance)
 
 PAPER = {
     # name: (spec, scale in mm per design unit)
@@ -443,6 +444,24 @@ def test_volume_quadrature_matches_the_exact_union():
     twice = _prismatoids(np.concatenate([bottom[:1], bottom[:1]]), np.concatenate([top[:1], top[:1]]))
     est, _, total = _union_volume_quadrature([twice])
     assert est == pytest.approx(total / 2, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_the_pilot_sized_quadrature_keeps_the_checks_tolerance_and_meets_the_exact_union():
+    """The solid check draws samples_for_tolerance(...) samples after a pilot: 6 standard-error bounds within
+    SOLID_VOLUME_RTOL, so the check is as strict as with all samples, and the estimate meets the exact union."""
+    rng = np.random.default_rng(11)
+    for count in (10, 40, 120):
+        bottom, top = _random_prisms(rng, count)
+        groups = [_prismatoids(bottom, top)]
+        exact = m3.Manifold.batch_boolean([m3.Manifold.hull_points(p) for p in np.concatenate([bottom, top], 1)],
+                                          m3.OpType.Add).volume()
+        pilot, _, total = _union_volume_quadrature(groups, samples=_VOLUME_SAMPLES_PILOT, seed=1)
+        n = samples_for_tolerance(total, pilot, tol.SOLID_VOLUME_RTOL)
+        est, se, _ = _union_volume_quadrature(groups, samples=n)
+        if n < _VOLUME_SAMPLES:                                  # sized: the bound fits the tolerance
+            assert 6 * se / est <= tol.SOLID_VOLUME_RTOL, (count, n)
+        assert abs(est - exact) <= 6 * se and abs(est - exact) <= max(tol.SOLID_VOLUME_RTOL, 6 * se / est) * exact
 
 
 # ---------------------------------------------------------------------------- files

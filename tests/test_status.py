@@ -48,7 +48,7 @@ def test_records_and_summaries_are_byte_identical(tmp_path):
     assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
     row = {"design": "x", "kind": "energy", "reason": "", "layers": 1, "cells_per_layer": 6, "cells": 6,
            "developable": False, "max_ring_error": "", "max_facet_error": "", "barriers": "", "solve_seconds": "",
-           "fabricate_seconds": "", "files": "design.json", "thumbnail": "pattern.png"}
+           "fabricate_seconds": "", "files": "design.json", "thumbnail": "pattern.svg"}
     for kind in ("csv", "html"):
         write = write_summary_csv if kind == "csv" else write_summary_html
         write([{**row, "status": Status.FABRICATION_REFUSED}], tmp_path / f"a.{kind}")

@@ -122,7 +122,7 @@ def test_fabricate_removes_only_its_own_earlier_outputs(templates, tree):
     assert os.path.islink(d / "crease_pattern_7.dxf")
     assert not (d / "crease_pattern_3.dxf").exists()                        # listed, cko's name, a regular file
     listed = _read(d / "fabrication.json")["files"]
-    assert listed == ["crease_pattern.dxf", "pattern.fold", "pattern.png", "model.png"]
+    assert listed == ["crease_pattern.dxf", "pattern.fold", "pattern.svg", "model.svg"]
     assert all((d / f).is_file() for f in listed)
     assert_no_partial(d)
 
@@ -379,7 +379,7 @@ def test_the_batch_entry_keeps_one_true_record(templates, tree):
     assert on_disk["files"] == _outputs_in_order(d, on_disk["files"]) and on_disk["options"]["solid"] == "none"
     refused = fabricate_entry(d, scale_mm=500.0)                             # nothing made: nothing claimed
     assert refused["status"] == "fabrication refused" and "does not fit" in refused["reason"]
-    assert _read(d / "fabrication.json")["files"] == [] and _outputs(d) == ["model.png", "pattern.png"]
+    assert _read(d / "fabrication.json")["files"] == [] and _outputs(d) == ["model.svg", "pattern.svg"]
     errors = []
     with directory_lock(d):                                                 # another thread's lock: busy
         t = threading.Thread(target=lambda: errors.append(_raises(fabricate_entry, d)))

@@ -71,7 +71,7 @@ def design_refused(tmp_path, content, *contains, cwd=None, spec_name="spec.yaml"
 
 
 def copy_workflow(tmp_path):
-    for name in ("Snakefile", "config", "workflow"):
+    for name in ("config", "workflow"):
         src = ROOT / name
         (shutil.copytree if src.is_dir() else shutil.copy)(src, tmp_path / name)
     return tmp_path

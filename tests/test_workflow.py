@@ -23,6 +23,9 @@ import trimesh
 import yaml
 from common import valley_barrier
 
+from cko.fabrication.exchange.previews import read_svg
+from cko.pipeline.jobs import BUILD_KEY_FILE
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = "config/catalogs/example.yaml"
 #: The README's workflow commands, run here exactly as written there (tests/test_readme.py checks).
@@ -33,10 +36,15 @@ MAIN_JOB = "snakemake --cores 2"
 
 
 def copy_project(tmp_path):
-    for name in ("Snakefile", "config", "workflow"):
+    for name in ("config", "workflow"):
         src = ROOT / name
         (shutil.copytree if src.is_dir() else shutil.copy)(src, tmp_path / name)
     return tmp_path
+
+
+def visible(directory):
+    """The names in ``directory``, hidden ones (the build key) left out, sorted."""
+    return sorted(p.name for p in directory.iterdir() if not p.name.startswith("."))
 
 
 def snakemake(d, *args, timeout=600):
@@ -94,12 +102,15 @@ def test_example_catalog_files_are_valid(example_run):
     # units: analysis only, no fabrication files
     unit = json.loads((out / "unit-fig5/analysis.json").read_text())
     assert unit["barrier"] == pytest.approx(valley_barrier(6, 1, 2, 5, 1.5)[0], rel=1e-9)   # brute force, (2.2)
-    assert sorted(p.name for p in (out / "unit-fig5").iterdir()) == ["analysis.json", "landscape.png"]
+    assert visible(out / "unit-fig5") == ["analysis.json", "landscape.png"]
     # the infeasible design: a record and placeholders, nothing else
-    assert sorted(p.name for p in (out / "unreachable").iterdir()) == ["design.json", "fabrication.json",
-                                                                         "model.png", "pattern.png"]
-    # logs for every job
-    assert (out / "logs/solve_design/vase.log").read_text().startswith("vase: ok")
+    assert visible(out / "unreachable") == ["design.json", "fabrication.json", "model.svg", "pattern.svg"]
+    # a log for every batch job, a line per entry; every entry's build key beside its files
+    logs = "".join(p.read_text() for p in (out / "logs/batches").glob("*.log"))
+    assert sorted(line.split(":")[0] for line in logs.splitlines() if ": " in line and " in " in line) == \
+        sorted(["unit-fig5", "vase", "cone-sheet", "bistable-layer", "unreachable"])
+    assert "vase: ok, built in" in logs and "unreachable: infeasible, built in" in logs
+    assert all((out / name / BUILD_KEY_FILE).is_file() for name in ("vase", "unit-fig5", "unreachable"))
 
 
 class _Links(HTMLParser):
@@ -127,8 +138,11 @@ def test_summary_page_links_and_thumbnails_resolve(example_run):
     assert len(p.images) == 5 and p.links
     for href in p.links + p.images:
         assert (out / href).is_file(), href
-    for src in p.images:                                       # real PNGs, not empty files
-        assert (out / src).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / src).stat().st_size > 2000
+    for src in p.images:                                       # real pictures, not empty files
+        if src.endswith(".svg"):
+            assert read_svg(out / src) is not None and (out / src).stat().st_size > 900, src
+        else:
+            assert (out / src).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / src).stat().st_size > 2000
     assert "1</b> infeasible" in page and "4</b> ok" in page
 
 
@@ -176,7 +190,7 @@ def test_slurm_profile_dry_run(tmp_path):
     d = copy_project(tmp_path)
     p = snakemake(d, *SLURM_DRY_RUN.split()[1:])
     assert p.returncode == 0, p.stderr[-3000:]
-    assert "fabricate_design" in p.stdout
+    assert "build_batch_0" in p.stdout
 
 
 @pytest.mark.slow
@@ -234,14 +248,14 @@ def test_an_interrupted_run_leaves_no_complete_looking_file(tmp_path):
     proc.wait(timeout=30)
     assert written()                                  # killed inside the job: its work directory is left over
     json.loads((out / "design.json").read_text())     # the finished job's output is complete
-    finals = ("fabrication.json", "pattern.png", "model.png", "model.stl", "crease_pattern.dxf", "pattern.fold")
+    finals = ("fabrication.json", "pattern.svg", "model.svg", "model.stl", "crease_pattern.dxf", "pattern.fold")
     assert not [f for f in finals if (out / f).exists()]          # nothing of the killed job under a final name
     # Snakemake's own handling: unlock, rerun; the killed job runs again and its debris is cleared
     assert snakemake(d, "--unlock", "--config", "catalog=c.yaml", "figures=False").returncode == 0
     p = snakemake(d, *args[1:])
     assert p.returncode == 0, p.stderr[-2000:]
     assert all((out / f).exists() for f in finals)
-    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [BUILD_KEY_FILE]     # no debris
     assert json.loads((out / "fabrication.json").read_text())["status"] == "ok"
 
 

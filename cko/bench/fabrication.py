@@ -67,7 +67,7 @@ def _passed(checks):
 
 
 def _size(m, n, developable, repeat, out):
-    from ..fabrication.preview import plot_model, plot_pattern
+    from ..fabrication.exchange.previews import write_previews
     from ..fabrication.solid import SolidOptions, make_solid
 
     t = solve(_spec(m, n, developable)).tessellation
@@ -92,8 +92,8 @@ def _size(m, n, developable, repeat, out):
                                                write_dxf(cp, os.path.join(out, f"s{s}.dxf"), sheet=s, options=opts).checks],
             lambda r: r)
     add("FOLD", lambda: write_fold(fold_document(cp, t), os.path.join(out, "p.fold")).checks, lambda r: r)
-    add("previews (pattern.png, model.png)", lambda: (plot_pattern(cp, os.path.join(out, "p.png")),
-                                                      plot_model(t, os.path.join(out, "m.png"), scale_mm=scale)))
+    add("previews (pattern.svg, model.svg)", lambda: write_previews(cp, t, out, scale_mm=scale).checks,
+        lambda r: r)
     mesh = facet_mesh(t)
     for mode in solids:
         add(f"solid ({mode})", lambda: make_solid(mesh, scale_mm=scale, options=SolidOptions(mode=mode)),

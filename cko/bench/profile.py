@@ -14,7 +14,7 @@ counted, attributed to the output being made when it was called, so the
 report shows from measured counts which output builds which geometry.
 
 Stages are the pipeline's own functions (``crease_pattern``, ``write_dxf``,
-``verify_dxf``, ``plot_pattern``, ``facet_mesh``, the solid's plan, hulls,
+``verify_dxf``, ``pattern_svg``, ``facet_mesh``, the solid's plan, hulls,
 booleans and verification, ``write_solid``, ...); the rest of a fabrication
 section (between two of ``fabricate``'s progress messages) is that section's
 "other".  Imports of the libraries happen once, before the runs, and are
@@ -95,8 +95,8 @@ STAGES = [
     ("cko.fabrication.exchange.dxf", "verify_dxf", "DXF verify (re-read)", "crease_pattern.dxf"),
     ("cko.fabrication.exchange.fold", "fold_document", "FOLD (document, write, re-read)", "pattern.fold"),
     ("cko.fabrication.exchange.fold", "write_fold", "FOLD (document, write, re-read)", "pattern.fold"),
-    ("cko.fabrication.preview", "plot_pattern", "previews: pattern.png", "pattern.png"),
-    ("cko.fabrication.preview", "plot_model", "previews: model.png (drawing)", "model.png"),
+    ("cko.fabrication.preview", "pattern_svg", "previews: pattern.svg", "pattern.svg"),
+    ("cko.fabrication.preview", "model_svg", "previews: model.svg (drawing)", "model.svg"),
     ("cko.design.mesh", "facet_mesh", "facet mesh", None),
     ("cko.fabrication.solid.build", "_plan", "solid plan (facets, joints, corner cuts)", None),
     ("cko.fabrication.solid.build", "_parts", "solid parts (convex hulls)", None),
@@ -112,15 +112,15 @@ SECTIONS = [
     ("crease pattern", "crease pattern", "crease pattern (shared)"),
     ("DXF", "DXF write", "crease_pattern.dxf"),
     ("FOLD", "FOLD (document, write, re-read)", "pattern.fold"),
-    ("PNG", "previews: matplotlib import, other", "pattern.png + model.png"),
+    ("PREVIEW", "previews: read-back, other", "pattern.svg + model.svg"),
     ("STL", "solid: other (volume bound, trimesh)", "model.stl + model.3mf"),
 ]
 
 #: Stage order of the report (pipeline order).
 ORDER = ["spec + solve", "checks", "design.json write", "design.json read + update (fabricate)",
          "fabricate: setup, moving files", "crease pattern", "DXF write", "DXF verify (re-read)",
-         "FOLD (document, write, re-read)", "previews: pattern.png", "previews: model.png (drawing)", "facet mesh",
-         "previews: matplotlib import, other", "solid plan (facets, joints, corner cuts)",
+         "FOLD (document, write, re-read)", "previews: pattern.svg", "previews: model.svg (drawing)", "facet mesh",
+         "previews: read-back, other", "solid plan (facets, joints, corner cuts)",
          "solid parts (convex hulls)", "solid booleans (union, end cut)", "solid verification",
          "STL/3MF write + re-read", "solid: other (volume bound, trimesh)"]
 
@@ -131,9 +131,12 @@ ALLOWED = {
                                 "outline unions"},
     "crease_pattern.dxf": set(),
     "pattern.fold": {"3D vertices (deployed)"},
-    "pattern.png": set(),
-    "model.png": {"3D vertices (deployed)", "3D vertices (folded)", "fold angles", "facet mesh (deployed)",
+    "pattern.svg": set(),
+    "model.svg": {"3D vertices (deployed)", "3D vertices (folded)", "fold angles", "facet mesh (deployed)",
                   "facet mesh (folded)"},
+    # the previews' writer itself: the facet meshes whose triangles it counts in model.svg
+    "pattern.svg + model.svg": {"3D vertices (deployed)", "3D vertices (folded)", "fold angles",
+                                "facet mesh (deployed)", "facet mesh (folded)"},
     "model.stl + model.3mf": {"facet mesh (deployed)", "solid plan", "quadrature groups", "manifold3d objects",
                               "solid"},
     "design.json (fabrication record)": set(),
@@ -143,7 +146,7 @@ COLUMNS = ["3D vertices (deployed)", "3D vertices (folded)", "fold angles", "fac
            "facet mesh (folded)", "crease pattern", "flat fans", "outline unions", "solid plan", "quadrature groups",
            "manifold3d objects", "solid"]
 #: Output shown for stages that run inside another output's stage.
-SHOWN_OUTPUT = {"facet mesh": "model.png (shared with the solid)",
+SHOWN_OUTPUT = {"facet mesh": "model.svg (shared with the solid)",
                 "solid plan (facets, joints, corner cuts)": "model.stl + model.3mf",
                 "solid parts (convex hulls)": "model.stl + model.3mf",
                 "solid booleans (union, end cut)": "model.stl + model.3mf",
@@ -556,7 +559,7 @@ def _markdown(run, stats, png):
     md.append("")
     md.append(f"Total wall time {total:.2f} s (plain run; {ptotal:.2f} s under cProfile); the stages below "
               f"account for {attributed:.2f} s ({100 * attributed / total:.1f} %). Imports of the libraries "
-              f"(matplotlib, ezdxf, trimesh, manifold3d), paid once per process before the runs: "
+              f"(ezdxf, trimesh, manifold3d, shapely), paid once per process before the runs: "
               f"{run.imports:.2f} s. Times are exclusive (a stage excludes the stages it calls); the facet mesh is "
               "timed wherever it is built.")
     md += _stage_table(run)
@@ -565,7 +568,7 @@ def _markdown(run, stats, png):
     table, ok = _geometry_table(run.inst.counts)
     md += ["Output -> geometry it builds: calls of each geometry builder during the plain run, counted by "
            "wrapping the builders and attributed to the output being made (the crease pattern is shared by the "
-           "DXF, the FOLD file and pattern.png; later outputs reuse what earlier ones built, so they build "
+           "DXF, the FOLD file and pattern.svg; later outputs reuse what earlier ones built, so they build "
            "nothing again). The verdict compares the counts with what each output needs "
            "(`cko.bench.profile.ALLOWED`).", "", table, "",
            ("No output builds geometry it does not use." if ok else

@@ -23,6 +23,7 @@ SUITES = {
     "fabrication": ("cko.bench.fabrication", "fabrication_section"),
     "conditioning": ("cko.bench.conditioning", "conditioning_section"),
     "simulate": ("cko.bench.simulation", "simulation_section"),
+    "workflow": ("cko.bench.workflow", "workflow_section"),
     "profile": ("cko.bench.profile", "profile_section"),
 }
 

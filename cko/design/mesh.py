@@ -212,7 +212,7 @@ class LazyGeometry:
 
     One per fabrication run: the crease pattern asks for the fold angles of
     its state (mountain/valley), the FOLD file for the vertices of its folded
-    form, ``model.png`` for the deployed and folded facet meshes, the solid
+    form, ``model.svg`` for the deployed and folded facet meshes, the solid
     for the facet mesh of its state.  Each of :meth:`vertices`,
     :meth:`fold_angles` and :meth:`facet_mesh` is computed at most once per
     state (the facet mesh from the shared vertices and fold angles), and only

@@ -5,7 +5,7 @@ Data flows one way: the design (``design.json`` of ``cko design``, or a
 mesh / solid -> files.  Each output builds only the geometry it uses: the DXF
 and FOLD files the flat pattern (built once; its mountain/valley from the fold
 angles of one state), the FOLD folded form the 3D vertices of that state,
-``model.png`` the deployed and folded facet meshes, the STL/3MF the manifold
+``model.svg`` the deployed and folded facet meshes, the STL/3MF the manifold
 solid (only when a solid is wanted) from the facet mesh of its state.  The 3D
 geometry lives in one :class:`~cko.design.mesh.LazyGeometry`: each piece is built on
 first use and shared, never built twice.
@@ -20,8 +20,8 @@ formats the job wants.  Files written into the design's directory:
     Laser-cutter DXF, mm (format ``dxf``, :mod:`cko.fabrication.exchange.dxf`).
 ``pattern.fold``
     FOLD 1.2 crease pattern + folded form (format ``fold``, :mod:`cko.fabrication.exchange.fold`).
-``pattern.png``, ``model.png``
-    Previews (format ``png``, :mod:`cko.fabrication.exchange.png`, drawn by :mod:`cko.fabrication.preview`).
+``pattern.svg``, ``model.svg``
+    SVG previews (format ``preview``, :mod:`cko.fabrication.exchange.previews`, drawn by :mod:`cko.fabrication.preview`).
 ``model.stl`` (and ``model.3mf``)
     3D-printable solid, mm (format ``stl``, :mod:`cko.fabrication.exchange.stl`, built by
     :mod:`cko.fabrication.solid`): by default for non-developable
@@ -311,7 +311,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     >>> d = tempfile.mkdtemp()
     >>> r = fabricate_design(cko.solve(spec).tessellation, d, options=FabricationOptions(scale_mm=40.0, solid="none"))
     >>> sorted(os.listdir(d)), r.passed
-    (['crease_pattern.dxf', 'model.png', 'pattern.fold', 'pattern.png'], True)
+    (['crease_pattern.dxf', 'model.svg', 'pattern.fold', 'pattern.svg'], True)
     >>> shutil.rmtree(d)
     """
     say = progress or (lambda msg: None)
@@ -437,7 +437,7 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
     ...     {"name": "one", "kind": "energy", "n": 8, "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}).to_dict())
     >>> r = fabricate(d, scale_mm=40.0, solid="none")
     >>> r.record["files"], r.record["status"]
-    (['crease_pattern.dxf', 'pattern.fold', 'pattern.png', 'model.png'], 'ok')
+    (['crease_pattern.dxf', 'pattern.fold', 'pattern.svg', 'model.svg'], 'ok')
     >>> shutil.rmtree(d)
     """
     from ..design.record import RECORD_FILE, design_path

@@ -83,7 +83,17 @@ def _solve_entry(solve, spec, directory):
 
 
 def write_placeholder(path, title, text, format="png"):
-    """A picture saying why there is no picture (for reports and summaries): a PNG, or a one-frame GIF."""
+    """A picture saying why there is no picture (for reports and summaries): an SVG, a PNG, or a one-frame GIF.
+
+    ``format="svg"`` is drawn as text (:func:`cko.fabrication.preview.placeholder_svg`); PNG and
+    GIF with matplotlib.
+    """
+    if format == "svg":
+        from ..fabrication.preview import placeholder_svg
+
+        with atomic_path(path) as tmp, open(tmp, "w") as f:
+            f.write(placeholder_svg(title, text))
+        return
     import io
     import textwrap
 
@@ -109,7 +119,8 @@ def write_placeholder(path, title, text, format="png"):
     plt.close(fig)
 
 
-PREVIEWS = ("pattern.png", "model.png")
+#: The previews every fabricated design directory has afterwards (drawings, or placeholders saying why not).
+PREVIEWS = ("pattern.svg", "model.svg")
 
 
 def fabricate_entry(directory, **options):
@@ -121,7 +132,7 @@ def fabricate_entry(directory, **options):
     ``reason`` and total ``seconds``.  When nothing is fabricated (a design
     not made, a refused request, a failed check) the outputs an earlier run
     recorded are removed, so the record's ``files`` (empty) is true.
-    ``pattern.png`` and ``model.png`` always exist afterwards: the previews,
+    ``pattern.svg`` and ``model.svg`` always exist afterwards: the previews,
     or placeholders saying why there are none.
 
     Returns
@@ -172,10 +183,10 @@ def fabricate_entry(directory, **options):
             except CkoError:
                 earlier = []
             remove_outputs(directory, earlier)
-        for png in PREVIEWS:
-            if png not in record["files"]:
-                write_placeholder(os.path.join(directory, png), f"{name}: no {png[:-4]} preview",
-                                  record["reason"] or record["status"])
+        for picture in PREVIEWS:
+            if picture not in record["files"]:
+                write_placeholder(os.path.join(directory, picture), f"{name}: no {picture[:-4]} preview",
+                                  record["reason"] or record["status"], format="svg")
         record["seconds"] = time.perf_counter() - t0
         write_json(os.path.join(directory, RECORD_FILE), record)
     return record

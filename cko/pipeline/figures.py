@@ -64,7 +64,8 @@ def figure_energy_landscape(path, n=6, a=1.0, b=2.0, c=5.0, beta=1.5):
     hlo, hhi = max(0.0, min(hs) - 0.6), max(hs) + 0.4
     surf = energy_surface(units, nh=241, nphi=241, hmax=hhi)
     T, S = tension_paths(units), torsion_paths(units)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8))
+    fig.subplots_adjust(left=0.055, right=0.985, bottom=0.11, top=0.86, wspace=0.22)   # fixed: no layout engine
     _plot_energy_surface(fig, ax, surf, (hlo, hhi), T, S, r, float(units.phi_s))
     ax.set_title(f"Energy surface, n={n}, a={a:g}, b={b:g}, c={c:g}, beta={beta:g} rad")
     _plot_path_energies(bx, T, S)
@@ -79,8 +80,14 @@ def _plot_energy_surface(fig, ax, surf, hlim, T, S, r, phi_s):
     largest twist, rad)."""
     keep = surf.h >= hlim[0]
     E = surf.energy[keep]
-    cs = ax.contourf(surf.phi, surf.h[keep], np.log10(E + 1e-8), levels=30, cmap="viridis")
-    fig.colorbar(cs, ax=ax, label="log10(U/(EA c) + 1e-8)")
+    # the energy map as an image in 30 bands (a raster: one pixel per grid point, no contour tracing)
+    from matplotlib.colors import BoundaryNorm
+
+    L = np.log10(E + 1e-8)
+    bands = BoundaryNorm(np.linspace(np.nanmin(L), np.nanmax(L), 31), 256)
+    im = ax.imshow(L, origin="lower", aspect="auto", cmap="viridis", norm=bands, interpolation="bilinear",
+                   interpolation_stage="data", extent=(surf.phi[0], surf.phi[-1], surf.h[keep][0], surf.h[keep][-1]))
+    fig.colorbar(im, ax=ax, label="log10(U/(EA c) + 1e-8)", ticks=bands.boundaries[::5], format="%.1f")
     for p in T:
         ax.plot(p.phi, p.h, "r-", lw=1.6, label="tension path dU/dphi = 0")
     for p in S:

@@ -48,7 +48,7 @@ def _design_row(name, directory):
         "barriers": ";".join(_fmt(L.get("barrier"), ".4g") for L in layers),
         "solve_seconds": _fmt(d.get("seconds"), ".3f"), "fabricate_seconds": _fmt(fab.get("seconds"), ".3f"),
         "files": ";".join(["design.json"] + fab.get("files", []) + _simulation_files(directory)),
-        "thumbnail": "pattern.png",
+        "thumbnail": "pattern.svg",
         **_simulation_columns(directory),
     }
 

@@ -5,6 +5,7 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 from cko.pipeline.catalog import load_catalogs
+from cko.pipeline.jobs import batches, start_progress
 from cko.errors import SpecError
 
 
@@ -43,3 +44,33 @@ def _alternatives(names):
 wildcard_constraints:
     design=_alternatives(DESIGNS),
     unit=_alternatives(UNITS),
+
+
+#: The run's progress file: every batch job appends a line per entry (cko.pipeline.jobs.progress_line).
+PROGRESS = "outputs/logs/progress.jsonl"
+
+
+onstart:
+    start_progress(PROGRESS, len(ENTRIES))
+
+
+#: The catalog in batches of about batch_size entries: one job each (cko.pipeline.jobs.batches).
+BATCHES = batches(list(ENTRIES), config["batch_size"], min_batches=config["min_batches"])
+
+
+def batch_outputs(names):
+    """The declared files of a batch's entries: records, and the pictures the report shows.
+
+    update(): Snakemake leaves them in place when the batch reruns; cko.pipeline.jobs decides per
+    entry whether to rebuild them."""
+    out = {"records": [], "patterns": [], "models": [], "landscapes": []}
+    for name in names:
+        d = f"outputs/{name}"
+        if ENTRIES[name]["kind"] == "unit":
+            out["records"].append(update(f"{d}/analysis.json"))
+            out["landscapes"].append(report(update(f"{d}/landscape.png"), category="Units", labels={"unit": name}))
+        else:
+            out["records"] += [update(f"{d}/design.json"), update(f"{d}/fabrication.json")]
+            out["patterns"].append(report(update(f"{d}/pattern.svg"), category="Crease patterns", labels={"design": name}))
+            out["models"].append(report(update(f"{d}/model.svg"), category="Models", labels={"design": name}))
+    return out

@@ -1,42 +1,33 @@
-# Per design: solve (with its checks) -> fabricate.
+# Catalog entries in batches: one job solves and fabricates (a unit: analyses) many entries in one
+# Python process, and rebuilds only the entries whose spec, cko or libraries changed since their
+# outputs were made (cko.pipeline.jobs); the others cost a file read.  An entry's batch depends only
+# on its name and the number of batches, so editing one entry reruns one batch.
 
 
-rule solve_design:
-    output:
-        "outputs/{design}/design.json",
-    log:
-        "outputs/logs/solve_design/{design}.log",
-    benchmark:
-        "outputs/benchmarks/solve_design/{design}.tsv"
-    params:
-        spec=lambda wildcards: ENTRIES[wildcards.design],
-    resources:
-        runtime=10,
-        mem_mb=2000,
-    conda:
-        "../envs/cko.yaml"
-    script:
-        "../scripts/solve_design.py"
+for k, names in enumerate(BATCHES):
 
-
-rule fabricate_design:
-    input:
-        "outputs/{design}/design.json",
-    output:
-        record="outputs/{design}/fabrication.json",
-        pattern=report("outputs/{design}/pattern.png", category="Crease patterns", labels={"design": "{design}"}),
-        model=report("outputs/{design}/model.png", category="Models", labels={"design": "{design}"}),
-    log:
-        "outputs/logs/fabricate_design/{design}.log",
-    benchmark:
-        "outputs/benchmarks/fabricate_design/{design}.tsv"
-    resources:
-        runtime=30,
-        mem_mb=4000,
-    conda:
-        "../envs/cko.yaml"
-    script:
-        "../scripts/fabricate_design.py"
+    rule:
+        name:
+            f"build_batch_{k}"
+        output:
+            **batch_outputs(names),
+        log:
+            f"outputs/logs/batches/{k}.log",
+        benchmark:
+            f"outputs/benchmarks/batches/{k}.tsv"
+        params:
+            specs=[ENTRIES[n] for n in names],
+            progress=PROGRESS,
+            rebuild=config["rebuild"],
+        resources:
+            runtime=60,
+            mem_mb=4000,
+        group:
+            "designs"
+        conda:
+            "../envs/cko.yaml"
+        script:
+            "../scripts/build_batch.py"
 
 
 # Opt-in (config simulate: true): the nodal bar-and-hinge simulation of every design, after its
@@ -58,6 +49,8 @@ rule simulate_design:
     resources:
         runtime=30,
         mem_mb=4000,
+    group:
+        "designs"
     conda:
         "../envs/cko.yaml"
     script:

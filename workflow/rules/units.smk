@@ -1,23 +1,4 @@
-# Units of section 2: stable states, classification, barrier and energy landscape.
-
-
-rule analyze_unit:
-    output:
-        analysis="outputs/{unit}/analysis.json",
-        landscape=report("outputs/{unit}/landscape.png", category="Units", labels={"unit": "{unit}"}),
-    log:
-        "outputs/logs/analyze_unit/{unit}.log",
-    benchmark:
-        "outputs/benchmarks/analyze_unit/{unit}.tsv"
-    params:
-        spec=lambda wildcards: ENTRIES[wildcards.unit],
-    resources:
-        runtime=10,
-        mem_mb=2000,
-    conda:
-        "../envs/cko.yaml"
-    script:
-        "../scripts/analyze_unit.py"
+# The paper's figures 4-7 (the units of section 2 are analysed in the batches of designs.smk).
 
 
 rule draw_figures:

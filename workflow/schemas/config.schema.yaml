@@ -26,4 +26,20 @@ properties:
       summary columns stable_full_model, collapse_as_designed, robust_up_to_k)
     type: boolean
     default: false
+  batch_size:
+    description: catalog entries per job (about; the entries of a batch are built in one process)
+    type: integer
+    minimum: 1
+    maximum: 100000
+    default: 50
+  min_batches:
+    description: at least this many batches (jobs), so that a small catalog still uses every core
+    type: integer
+    minimum: 1
+    maximum: 100000
+    default: 4
+  rebuild:
+    description: build every entry of a batch that runs, even when its stored key says it is current
+    type: boolean
+    default: false
 required: [catalog]

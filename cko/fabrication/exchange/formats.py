@@ -21,7 +21,7 @@ so a job that writes no solid never imports trimesh or manifold3d.
 Examples
 --------
 >>> list(FORMATS)
-['dxf', 'fold', 'png', 'stl']
+['dxf', 'fold', 'preview', 'stl']
 >>> FORMATS["dxf"].owns("crease_pattern_2.dxf"), FORMATS["stl"].owns("model.3mf")
 (True, True)
 >>> is_output_name("../model.stl")
@@ -121,8 +121,8 @@ FORMATS = {f.name: f for f in (
            "laser-cutter crease pattern, one file per sheet, mm"),
     Format("fold", "cko.fabrication.exchange.fold", r"pattern\.fold",
            "FOLD 1.2 crease pattern and folded form, mm"),
-    Format("png", "cko.fabrication.exchange.png", r"pattern\.png|model\.png",
-           "previews of the pattern and of the model"),
+    Format("preview", "cko.fabrication.exchange.previews", r"pattern\.svg|model\.svg",
+           "SVG previews of the pattern and of the model, mm"),
     Format("stl", "cko.fabrication.exchange.stl", r"model\.stl|model\.3mf",
            "3D-printable solid, binary STL and 3MF, mm", _solid_wanted),
 )}

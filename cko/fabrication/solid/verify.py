@@ -10,7 +10,7 @@ import numpy as np
 from ... import tolerances as tol
 from ...check import Check
 from .facets import _design_bbox
-from .volume import _union_volume_quadrature
+from .volume import _VOLUME_SAMPLES_PILOT, _union_volume_quadrature, samples_for_tolerance
 
 
 def _checks(solid, mesh, scale_mm, plan, volume_lower):
@@ -38,7 +38,11 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
     checks.append(Check("volume positive and within the union bounds (relative violation)",
                         vol > 0 and rel <= bound_tol, rel, bound_tol))
     if plan.bottom is not None:
-        est, se, _ = _union_volume_quadrature(plan.groups, plan.slab)    # the parts the plan measured
+        # a pilot sizes the estimate so that 6 standard errors fit SOLID_VOLUME_RTOL (the check's tolerance
+        # stays max(SOLID_VOLUME_RTOL, 6 se / est), as strict as with the most samples); independent draws
+        pilot, _, total = _union_volume_quadrature(plan.groups, plan.slab, samples=_VOLUME_SAMPLES_PILOT, seed=1)
+        samples = samples_for_tolerance(total, pilot, tol.SOLID_VOLUME_RTOL)
+        est, se, _ = _union_volume_quadrature(plan.groups, plan.slab, samples=samples)   # the plan's parts
         err = abs(vol - est) / est
         vtol = max(tol.SOLID_VOLUME_RTOL, 6 * se / est)
         checks.append(Check("volume equals the quadrature of the parts' union (relative error)",

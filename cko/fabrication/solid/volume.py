@@ -12,6 +12,24 @@ from scipy.spatial import ConvexHull
 #: is at most ``0.5 (sum of part volumes / union volume) / 256`` of the union
 #: volume, 0.4 % when the parts overlap to half their total volume.
 _VOLUME_SAMPLES = 1 << 16
+#: Samples of the pilot estimate that sizes the real one (:func:`samples_for_tolerance`).
+_VOLUME_SAMPLES_PILOT = 1 << 12
+
+
+def samples_for_tolerance(total, estimate, rtol, sigmas=6.0, margin=1.2):
+    """Samples at which ``sigmas`` standard-error bounds of the union's volume are at most ``rtol`` of it.
+
+    With samples allotted by part volume the bound is ``0.5 total / sqrt(N)`` (``Var(1/k) <= 1/4``), so
+    ``N = (0.5 sigmas total / (rtol estimate))**2``, times ``margin`` for the error of a pilot
+    ``estimate``; clipped to [:data:`_VOLUME_SAMPLES_PILOT`, :data:`_VOLUME_SAMPLES`].
+
+    Examples
+    --------
+    >>> samples_for_tolerance(1.32, 1.0, 0.03)          # a shell whose parts overlap by a third
+    20909
+    """
+    need = margin * (0.5 * sigmas * total / (rtol * estimate)) ** 2
+    return int(min(_VOLUME_SAMPLES, max(_VOLUME_SAMPLES_PILOT, np.ceil(need))))
 
 _TETS = np.array([[0, 1, 2, 5], [0, 1, 4, 5], [0, 3, 4, 5]])      # a prism a0 a1 a2 b0 b1 b2 in 3 tetrahedra
 _SIDES = np.array([[0, 2, 1], [3, 4, 5], [0, 1, 4], [1, 2, 5], [2, 0, 3]])   # its 5 face planes
