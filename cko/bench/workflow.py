@@ -221,9 +221,14 @@ def _markdown(r):
 
 def _plot(path, r):
     """Bar charts: core-seconds per entry by output (the records' clocks) and by rule (the jobs' clocks)."""
-    from .plots import figure, save
+    import matplotlib
 
-    fig, (a, b) = figure(10.0, 4.2, ncols=2)
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plots import save
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11.0, 4.2))        # categories of their own on each axis
     outs = sorted(r["outputs"].items(), key=lambda kv: kv[1])
     a.barh([k for k, _ in outs], [v / r["entries"] for _, v in outs], color="tab:orange")
     a.set_xlabel("seconds per entry (sum over entries / entries)")
