@@ -97,31 +97,31 @@ def entry_key(spec):
     return hashlib.sha256((code_fingerprint() + text).encode()).hexdigest()
 
 
-def _expected_files(kind, directory):
-    """The files an entry's directory must hold to be kept, or ``None`` (a record is unreadable)."""
-    if kind == "unit":
-        return ["analysis.json", "landscape.png"]
-    from .batch import PREVIEWS
-
-    try:
-        with open(os.path.join(directory, "fabrication.json")) as f:
-            files = json.load(f).get("files", [])
-    except (OSError, ValueError, AttributeError):
-        return None
-    if not isinstance(files, list) or not all(isinstance(x, str) for x in files):
-        return None
-    return ["design.json", "fabrication.json", *PREVIEWS, *files]
-
-
-def _is_current(spec, directory, key):
+def _kept_status(spec, directory, key):
+    """The entry's recorded status if its outputs are current: the stored build key is ``key`` and every
+    file its record lists (with the records and previews) exists; else ``None`` (build it)."""
     try:
         with open(os.path.join(directory, BUILD_KEY_FILE)) as f:
             if f.read().strip() != key:
-                return False
+                return None
     except OSError:
-        return False
-    files = _expected_files(spec.get("kind"), directory)
-    return files is not None and all(os.path.isfile(os.path.join(directory, x)) for x in files)
+        return None
+    if spec.get("kind") == "unit":
+        files = ["analysis.json", "landscape.png"]
+    else:
+        from .batch import PREVIEWS
+
+        try:
+            with open(os.path.join(directory, "fabrication.json")) as f:
+                listed = json.load(f).get("files", [])
+        except (OSError, ValueError, AttributeError):
+            return None
+        if not isinstance(listed, list) or not all(isinstance(x, str) for x in listed):
+            return None
+        files = ["design.json", "fabrication.json", *PREVIEWS, *listed]
+    if not all(os.path.isfile(os.path.join(directory, x)) for x in files):
+        return None
+    return _recorded_status(spec, directory)
 
 
 def build_entry(spec, root, *, rebuild=False):
@@ -150,10 +150,9 @@ def build_entry(spec, root, *, rebuild=False):
 
     directory = os.path.join(os.fspath(root), spec["name"])
     key = entry_key(spec)
-    if not rebuild and _is_current(spec, directory, key):
-        status = _recorded_status(spec, directory)
-        if status is not None:                            # else unreadable after all: build it
-            return status, False
+    status = None if rebuild else _kept_status(spec, directory, key)
+    if status is not None:
+        return status, False
     os.makedirs(directory, exist_ok=True)
     try:
         os.remove(os.path.join(directory, BUILD_KEY_FILE))
