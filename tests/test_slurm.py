@@ -251,11 +251,11 @@ def test_every_job_ran_on_the_cluster_grouped_in_the_partition_and_account_asked
     log = cluster.log()
     for i in jobs:
         assert re.search(rf"_job_complete: JobId={i} WEXITSTATUS 0\b", log), i
-        # started by the main scheduler or by backfill (which one depends on timing): both name the partition
-        assert re.search(rf"sched: Allocate JobId={i} NodeList=\S+ #CPUs=\d+ Partition={PARTITION}\b"
-                         rf"|_start_job: Started JobId={i} in {PARTITION} on ", log), i
-    queue = cluster.run("squeue", "--states=all", "--noheader", "--format=%i|%a|%T").stdout.split()
-    assert {row.split("|")[0]: row.split("|")[1:] for row in queue} == {str(i): [ACCOUNT, "COMPLETED"] for i in jobs}
+    # the partition and account each job ran in, as the controller keeps them (squeue names the partition
+    # whichever scheduler started the job; the log's wording differs between the main one and backfill)
+    queue = cluster.run("squeue", "--states=all", "--noheader", "--format=%i|%P|%a|%T").stdout.split()
+    assert {row.split("|")[0]: row.split("|")[1:] for row in queue} == {str(i): [PARTITION, ACCOUNT, "COMPLETED"]
+                                                                        for i in jobs}
     # the same rule jobs as the local run, fewer SLURM jobs: the group's jobs went in one
     assert _finished_rules(slurm_log) == _finished_rules(local_log)
     assert len(jobs) < sum(_finished_rules(local_log).values())
