@@ -18,6 +18,7 @@ from ... import tolerances as tol
 from ...errors import FabricationError, VerificationError
 from ...check import Check
 from ...files import atomic_path
+from ..points import unique_rows
 from ..solid.options import Solid
 from .formats import Written
 
@@ -118,7 +119,7 @@ def write_solid(solid: Solid, directory, *, stem="model"):
 
 def _float32_mesh(mesh):
     """``mesh`` with float32 vertices, equal positions merged and collapsed triangles dropped."""
-    verts, inverse = np.unique(np.asarray(mesh.vertices, dtype=np.float32), axis=0, return_inverse=True)
+    verts, inverse = unique_rows(np.asarray(mesh.vertices, dtype=np.float32), return_inverse=True)
     faces = inverse.reshape(-1)[np.asarray(mesh.faces)]
     keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])
     used, faces = np.unique(faces[keep], return_inverse=True)
@@ -144,7 +145,7 @@ def _verify_file(path, kind, triangles, bounds):
     if isinstance(back, trimesh.Scene):
         back = back.to_geometry() if hasattr(back, "to_geometry") else back.dump(concatenate=True)
     # merge exactly equal corners only: a tolerance could fuse distinct vertices
-    verts, inverse = np.unique(np.asarray(back.vertices), axis=0, return_inverse=True)
+    verts, inverse = unique_rows(np.asarray(back.vertices), return_inverse=True)
     back = trimesh.Trimesh(verts, inverse.reshape(-1)[np.asarray(back.faces)], process=False)
     # float32 rounds each coordinate to within |x| 2^-24
     atol = float(np.max(np.abs(bounds))) * 2.0 ** -23 + tol.SOLID_FILE_BBOX_ATOL_MM

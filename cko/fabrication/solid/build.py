@@ -22,6 +22,7 @@ from ... import tolerances as tol
 from ...inputs import MAX_LENGTH_MM
 from ...errors import FabricationError, VerificationError
 from ...design.mesh import FacetMesh
+from .boxes import _box_pairs
 from .facets import _corner_cuts, _end_slab, _facets, _vertex_joint_points
 from .hinged import _hinged_insets, _hinged_keep, _hinged_parts, _inset_triangles
 from .manifolds import _hull, _hulls, _sphere, _trim, _union
@@ -74,7 +75,8 @@ def _plan(mesh, scale_mm, options):
         uncut = _part_groups(bottom, top, {}, joints)
         cut = _corner_cuts(bottom, top, np.asarray(mesh.faces), first, half, uncut, slab,
                            tol.SOLID_SKIN_CROSSING_RTOL * half)
-        groups = _part_groups(bottom, top, cut, joints) if cut else uncut     # shared with the volume check
+        # shared with the volume check; the joints' hulls are the uncut groups' last
+        groups = _part_groups(bottom, top, cut, uncut[-1] if joints else []) if cut else uncut
         upper = float(sum(g.volumes.sum() for g in groups))
         reach = opt.thickness_mm / 2 if opt.mode == "shell" else math.hypot(opt.thickness_mm / 2,
                                                                              PANEL_OVERHANG * opt.web_mm)
@@ -194,32 +196,6 @@ def _stars(F, nv):
     start = np.cumsum(count) - count
     slot = np.minimum(np.arange(max(int(count.max()), 1))[None, :], np.maximum(count - 1, 0)[:, None])
     return np.where(count[:, None] > 0, order[np.minimum(start[:, None] + slot, len(flat) - 1)] // 3, -1)
-
-
-def _box_pairs(lo, hi, qlo=None, qhi=None, block=1 << 18):
-    """Pairs of overlapping boxes, in blocks of about ``block``: ``(i, j)``, ``i != j``, among the boxes
-    ``lo, hi (B, 3)`` (each pair once), or ``(query, box)`` for the query boxes ``qlo, qhi``.  Sweep and
-    prune along the axis of least overlap, then the full test."""
-    ax = int(np.argmin(np.sum(hi - lo, axis=0) / np.maximum(np.ptp(np.concatenate([lo, hi]), axis=0), 1e-300)))
-    order = np.argsort(lo[:, ax], kind="stable")
-    s = lo[order, ax]
-    if qlo is None:
-        qlo, qhi = lo[order], hi[order]
-        first, owner = np.arange(1, len(order) + 1), order
-    else:
-        first, owner = np.searchsorted(s, qlo[:, ax] - float(np.max(hi[:, ax] - lo[:, ax])), side="left"), None
-    last = np.searchsorted(s, qhi[:, ax], side="right")
-    count = np.maximum(last - first, 0)
-    ends = np.cumsum(count)
-    q = 0
-    while q < len(count):
-        r = max(int(np.searchsorted(ends, (ends[q - 1] if q else 0) + block, side="right")), q + 1)
-        k = count[q:r]
-        rows = np.repeat(np.arange(q, r), k)
-        j = order[np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k) + np.repeat(first[q:r], k)]
-        live = np.all((qlo[rows] <= hi[j]) & (lo[j] <= qhi[rows]), axis=1)
-        yield (rows[live] if owner is None else owner[rows[live]]), j[live]
-        q = r
 
 
 def _touching_thickness(normal, V, F, E, T, cap):

@@ -49,6 +49,7 @@ import numpy as np
 
 from ...tolerances import END_SLAB_RTOL, FACET_DEGENERATE_RTOL, JOINT_NORMALS_RTOL, SEGMENT_PARALLEL_RTOL
 from ...errors import FabricationError, VerificationError
+from .boxes import _box_pairs
 
 
 @dataclass(frozen=True)
@@ -296,14 +297,9 @@ def _bounds(cvx):
 def _depths(points, cvx):
     """``(i, j, depth)`` for every point ``points[i]`` in the bounding box of part ``j`` of the ``_Convex``
     ``cvx``: its depth inside the part (the distance to the nearest face plane, mm; negative outside)."""
-    from scipy.spatial import cKDTree
-
     lo, hi = _bounds(cvx)
-    near = cKDTree(points).query_ball_point((lo + hi) / 2, np.linalg.norm(hi - lo, axis=1) / 2)
-    j = np.repeat(np.arange(len(lo)), [len(c) for c in near])
-    i = np.concatenate([np.asarray(c, int) for c in near]) if len(j) else np.zeros(0, int)
-    inside = np.all((points[i] >= lo[j]) & (points[i] <= hi[j]), axis=1)
-    i, j = i[inside], j[inside]
+    pairs = list(_box_pairs(lo, hi, points, points)) or [(np.zeros(0, int), np.zeros(0, int))]
+    i, j = np.concatenate([q[0] for q in pairs]), np.concatenate([q[1] for q in pairs])
     return i, j, _depth_in(cvx, j, points[i])
 
 

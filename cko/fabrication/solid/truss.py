@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from ... import tolerances as tol
 from ...errors import FabricationError
+from ..points import unique_rows
 from .manifolds import _ok, _sphere, _union
 from .options import DEFAULT_BAR_RADIUS_MM, TRUSS_CLEARANCE_FRACTION
 
@@ -247,7 +248,7 @@ def _truss_stars(V, E, frames, rb, rj, segments):
         offset += len(pos)
     verts, tris = np.concatenate(verts), np.concatenate(tris)
     # merge exactly equal positions (the mid rings), then drop the caps of every mid ring
-    merged, inverse = np.unique(np.concatenate([verts, ring_mid.reshape(-1, 3)]), axis=0, return_inverse=True)
+    merged, inverse = unique_rows(np.concatenate([verts, ring_mid.reshape(-1, 3)]), return_inverse=True)
     inverse = inverse.reshape(-1)
     mid_edge = np.full(len(merged), -1)
     mid_edge[inverse[len(verts):]] = np.repeat(np.arange(len(E)), segments)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ... import tolerances as tol
 from ...check import Check
+from ..points import unique_rows
 from .facets import _design_bbox
 from .volume import _VOLUME_SAMPLES_PILOT, _union_volume_quadrature, samples_for_tolerance
 
@@ -29,7 +30,7 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
     checks.append(Check(f"genus equals {plan.expected_genus} (trimesh 1 - euler/2; |genus - expected|)",
                         tg == plan.expected_genus, abs(tg - plan.expected_genus), 0.0))
     positions = np.asarray(tm.vertices)
-    shared = len(positions) - len(np.unique(positions, axis=0))
+    shared = len(positions) - len(unique_rows(positions))
     checks.append(Check("surface never touches itself (vertices sharing a position)", shared == 0, shared, 0.0))
     vol = float(man.volume())
     lo, hi = volume_lower, plan.volume_upper

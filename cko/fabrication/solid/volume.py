@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from .boxes import _box_pairs
+
 #: Samples of the volume quadrature (:func:`_union_volume_quadrature`): with
 #: 2**16 samples allocated by part volume the standard error of the estimate
 #: is at most ``0.5 (sum of part volumes / union volume) / 256`` of the union
@@ -64,30 +66,38 @@ def _prismatoids(bottom, top):
 
 
 def _hulls_of(point_sets):
-    """Convex hulls of point sets (scipy/qhull), padded to a common number of planes and tetrahedra."""
+    """Convex hulls of point sets (scipy/qhull), padded to a common number of planes and tetrahedra.
+
+    Each hull is tiled by the tetrahedra from the mean of its vertices to its facets (qhull's simplices);
+    the padding is the empty half-space ``0 . x <= 1`` and empty tetrahedra, never drawn.
+    """
     hulls = [ConvexHull(p) for p in point_sets]
-    P = max(len(h.equations) for h in hulls)
     G = len(hulls)
-    nrm, off = np.zeros((G, P, 3)), np.ones((G, P))          # padding: 0 . x <= 1
-    tets, tv = np.zeros((G, P, 4, 3)), np.zeros((G, P))      # padding: empty tetrahedra, never drawn
-    for g, h in enumerate(hulls):
-        k = len(h.equations)
-        nrm[g, :k], off[g, :k] = h.equations[:, :3], -h.equations[:, 3]
-        c = h.points[h.vertices].mean(axis=0)
-        tri = h.points[h.simplices]
-        tets[g, :k] = np.concatenate([np.broadcast_to(c, (k, 1, 3)), tri], axis=1)
-        tv[g, :k] = np.abs(np.linalg.det(tri - c)) / 6.0
+    k = np.array([len(h.equations) for h in hulls], np.intp)
+    P = int(k.max())
+    g, slot = np.repeat(np.arange(G), k), np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
+    nrm, off = np.zeros((G, P, 3)), np.ones((G, P))
+    tets, tv = np.zeros((G, P, 4, 3)), np.zeros((G, P))
+    eq = np.concatenate([h.equations for h in hulls])
+    nrm[g, slot], off[g, slot] = eq[:, :3], -eq[:, 3]
+    nv = np.array([len(h.vertices) for h in hulls], np.intp)
+    corners = np.concatenate([h.points[h.vertices] for h in hulls])
+    centre = np.add.reduceat(corners, np.cumsum(nv) - nv, axis=0) / nv[:, None]
+    tri = np.concatenate([h.points[h.simplices] for h in hulls])
+    tets[g, slot] = np.concatenate([centre[g][:, None], tri], axis=1)
+    tv[g, slot] = np.abs(np.linalg.det(tri - centre[g][:, None])) / 6.0
     return _Convex(nrm, off, tets, tv)
 
 
 def _part_groups(bottom, top, cut, joints):
-    """The shell's or hinge's parts as quadrature groups: the prismatoids, the prisms with cut corners, the joints."""
+    """The shell's or hinge's parts as quadrature groups: the prismatoids, the prisms with cut corners, the
+    joints (point sets, or their group :func:`_hulls_of` already made)."""
     plain = np.setdiff1d(np.arange(len(bottom)), list(cut))
     groups = [_prismatoids(bottom[plain], top[plain])] if len(plain) else []
     if cut:
         groups.append(_hulls_of([cut[i] for i in sorted(cut)]))
-    if joints:
-        groups.append(_hulls_of(joints))
+    if isinstance(joints, _Convex) or joints:
+        groups.append(joints if isinstance(joints, _Convex) else _hulls_of(joints))
     return groups
 
 
@@ -148,16 +158,11 @@ def _sample_parts(groups, base, n_i, rng):
 
 
 def _overlapping_boxes(lo, hi):
-    """Candidate pairs ``(i, j)``, ``i != j``, of parts whose bounding boxes overlap (both orders)."""
-    G = len(lo)
-    pi, pj = [], []
-    block = max(1, 4_000_000 // G)
-    for s in range(0, G, block):
-        a, b = np.nonzero(np.all((lo[s:s + block, None] <= hi[None]) & (hi[s:s + block, None] >= lo[None]), axis=2))
-        a += s
-        pi.append(a[a != b])
-        pj.append(b[a != b])
-    return np.concatenate(pi), np.concatenate(pj)
+    """Candidate pairs ``(i, j)``, ``i != j``, of parts whose bounding boxes overlap (both orders), by
+    sweep and prune (:func:`~cko.fabrication.solid.boxes._box_pairs`)."""
+    pairs = list(_box_pairs(lo, hi)) or [(np.empty(0, np.intp), np.empty(0, np.intp))]
+    i, j = np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])
+    return np.concatenate([i, j]), np.concatenate([j, i])
 
 
 def _containing_counts(groups, base, n_i, pts, lo, hi, pi, pj):
