@@ -117,6 +117,10 @@ TOLERANCES = {
     "BASELINE_FTOL": Tolerance(1e-16, RELATIVE, None, "SLSQP's ftol of the baseline optimiser (a reference method)"),
     "FLAT_FOLD_ANGLE_ATOL_DEG": Tolerance(1e-9, ABSOLUTE, "deg", "a crease whose fold angle is within this of 0 is "
                                           "flat (FOLD 'F')"),
+    "FOLDED_FLAT_ANGLE_ATOL_DEG": Tolerance(1e-6, ABSOLUTE, "deg", "a crease whose fold angle is within this of "
+                                            "+-180 has its faces folded onto each other: the sign is rounding's "
+                                            "(rounding moves it by ~1e-14 deg), so it is taken from the deployed "
+                                            "state (the assignment does not change between stable states)"),
     # ---------------------------------------------------------------- flat pattern and exchange files
     "DXF_LENGTH_ATOL_MM": Tolerance(1e-6, ABSOLUTE, "mm", "crease lengths re-read from a DXF equal the design's"),
     "DXF_AREA_RTOL": Tolerance(1e-9, RELATIVE, None, "outline areas re-read from a DXF equal the pattern's, of the "
@@ -388,6 +392,11 @@ BASELINE_FTOL = TOLERANCES["BASELINE_FTOL"].value
 #: assignment ``"F"``): fold angles of exact geometry are computed to
 #: ~1e-13 degrees.
 FLAT_FOLD_ANGLE_ATOL_DEG = TOLERANCES["FLAT_FOLD_ANGLE_ATOL_DEG"].value
+#: A crease whose fold angle (degrees) is within this of +-180 is folded flat,
+#: its two faces on each other: the sign of the angle is rounding's (~1e-14
+#: degrees there), so :func:`cko.design.mesh.fold_angles` takes the deployed
+#: state's (a crease's assignment does not change between stable states).
+FOLDED_FLAT_ANGLE_ATOL_DEG = TOLERANCES["FOLDED_FLAT_ANGLE_ATOL_DEG"].value
 
 # ------------------------------------------------------------------ fabrication
 #: Crease lengths re-read from a DXF must equal the design's ``c``, ``d`` or

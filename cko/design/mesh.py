@@ -95,13 +95,18 @@ def grid_topology(rows, cols, *, closed):
                         np.concatenate([ri, mi, i]), np.concatenate([rk, mk, k]))
 
 
-def fold_angles(vertices):
+def fold_angles(vertices, reference=None):
     """Signed fold angles of every crease of a tube, degrees (valley positive).
 
     Parameters
     ----------
     vertices : (m + 1, n, 3) array
         Ring vertices (:meth:`~cko.design.tessellation.Tessellation.vertices`).
+    reference : dict of arrays, optional
+        The fold angles of the same tube in a state none of whose creases is
+        folded flat (the deployed state): where a crease of ``vertices`` is
+        folded flat, within :data:`~cko.tolerances.FOLDED_FLAT_ANGLE_ATOL_DEG`
+        of +-180 degrees, its sign is the reference's.
 
     Returns
     -------
@@ -115,7 +120,20 @@ def fold_angles(vertices):
     For an edge with faces ``f1``, ``f2`` (outward normals ``n1``, ``n2``) and
     unit direction ``e`` as traversed by ``f1`` counter-clockwise, the angle
     is ``-atan2((n1 x n2) . e, n1 . n2)``: exact signs at any magnitude, no
-    ``acos`` near 0 or 180 degrees.
+    ``acos`` near 0 or 180 degrees.  At exactly 180 degrees (a layer folded
+    flat, ``h2 = 0``, the paper's default) ``n1 x n2`` is rounding and so is
+    the sign: mountains and valleys alike come out as -180 or +180.  The
+    assignment of a crease does not change between the stable states, so
+    the deployed state's sign is the folded one's (``reference``).
+
+    Examples
+    --------
+    >>> import cko
+    >>> t = cko.solve({"name": "c", "kind": "surface", "n": 6, "layers": 2, "developable": True,
+    ...                "surface": {"radius": "(18 - z)/2", "z": [0, 12]}}).tessellation
+    >>> folded = fold_angles(t.vertices(2), reference=fold_angles(t.vertices(1)))
+    >>> [float(folded[k][0, 0]) for k in ("mountain", "valley")]
+    [-180.0, 180.0]
     """
     V = np.asarray(vertices, float)
     B, A = V[:-1], V[1:]
@@ -127,7 +145,12 @@ def fold_angles(vertices):
     ring = np.full(V.shape[:2], np.nan)
     if V.shape[0] > 2:
         ring[1:-1] = _signed_angle(n_bot[1:], n_top[:-1], np.roll(V[1:-1], -1, axis=1) - V[1:-1])
-    return {"ring": ring, "mountain": mountain, "valley": valley}
+    out = {"ring": ring, "mountain": mountain, "valley": valley}
+    if reference is not None:
+        for k, a in out.items():
+            flat = np.abs(180.0 - np.abs(a)) <= tol.FOLDED_FLAT_ANGLE_ATOL_DEG
+            a[flat] = np.copysign(a[flat], np.asarray(reference[k], float)[flat])
+    return out
 
 
 def _signed_angle(n1, n2, e):
@@ -186,12 +209,18 @@ def facet_mesh(t, states=1, *, vertices=None, angles=None):
     """
     V = t.vertices(states) if vertices is None else vertices
     topo = grid_topology(t.m, t.n, closed=True)
-    angles = fold_angles(V) if angles is None else angles
+    if angles is None:
+        angles = fold_angles(V, reference=None if _all_deployed(t, states) else fold_angles(t.vertices(1)))
     fold = np.empty(len(topo.edges))
     for code, name in enumerate(EDGE_KINDS):
         sel = topo.kind == code
         fold[sel] = angles[name][topo.edge_ring[sel], topo.edge_column[sel]]
     return FacetMesh(V.reshape(-1, 3), topo.faces, topo.edges, topo.kind, fold)
+
+
+def _all_deployed(t, states):
+    """Whether every layer of ``t`` is in state 1 (deployed) in ``states``."""
+    return all(int(x) == 1 for x in t._states(states))
 
 
 def _state_label(states):
@@ -265,9 +294,12 @@ class LazyGeometry:
         return self._get("vertices", states, lambda: _readonly(self.tessellation.vertices(states)))
 
     def fold_angles(self, states=1):
-        """:func:`fold_angles` of the vertices of ``states``, built once."""
-        return self._get("fold angles", states,
-                         lambda: {k: _readonly(v) for k, v in fold_angles(self.vertices(states)).items()})
+        """:func:`fold_angles` of the vertices of ``states``, built once; the signs of creases folded flat
+        from the deployed state's (its fold angles built too)."""
+        def build():
+            reference = None if _all_deployed(self.tessellation, states) else self.fold_angles(1)
+            return {k: _readonly(v) for k, v in fold_angles(self.vertices(states), reference).items()}
+        return self._get("fold angles", states, build)
 
     def facet_mesh(self, states=1):
         """:func:`facet_mesh` of ``states`` from the shared vertices and fold angles, built once."""
