@@ -5,6 +5,7 @@ import math
 import re
 
 import ezdxf
+import ezdxf.bbox
 import numpy as np
 import pytest
 
@@ -269,6 +270,10 @@ def _ezdxf_reference(pattern, sheet, options, title, path):
             tuple(lb.xy), align=ezdxf.enums.TextEntityAlignment.MIDDLE_CENTER)
     msp.add_text(title, height=3.0, dxfattribs=att["NOTES"]).set_placement(
         (2.0, pattern.sheet_mm[1] - 2.0), align=ezdxf.enums.TextEntityAlignment.TOP_LEFT)
+    # the header: extents of the lines and outlines by ezdxf's own bounding boxes, limits the sheet
+    box = ezdxf.bbox.extents(msp.query("LINE LWPOLYLINE"))
+    msp.reset_extents((box.extmin.x, box.extmin.y, 0.0), (box.extmax.x, box.extmax.y, 0.0))
+    msp.reset_limits((0.0, 0.0), tuple(map(float, pattern.sheet_mm)))
     doc.saveas(path)
 
 
@@ -412,3 +417,19 @@ def test_verify_finds_a_label_on_a_layer_of_its_own(strips, tmp_path):
         return text[:start] + text[start:].replace("  8\nNOTES\n", "  8\nLABELS\n", 1)
     bad = _damaged_text(strips, tmp_path, relabel)
     assert bad["DXF entities LINE/LWPOLYLINE/TEXT on known layers with their layer's colour (others)"].value == 1
+
+
+@pytest.mark.parametrize("sheet_mm", [(210.0, 297.0), (600.0, 400.0)])
+def test_the_header_gives_the_drawing_extents_and_the_sheet_limits(tmp_path, sheet_mm):
+    t = cko.solve(SPEC).tessellation
+    cp = cko.crease_pattern(t, scale_mm=SCALE, sheet_mm=sheet_mm)
+    write_dxf(cp, tmp_path / "cp.dxf")
+    doc = ezdxf.readfile(tmp_path / "cp.dxf")
+    points = np.concatenate([np.asarray(e.get_points("xy")) for e in doc.modelspace().query("LWPOLYLINE")]
+                            + [np.array([[e.dxf.start.x, e.dxf.start.y], [e.dxf.end.x, e.dxf.end.y]])
+                               for e in doc.modelspace().query("LINE")])
+    np.testing.assert_allclose(doc.header["$LIMMIN"][:2], (0.0, 0.0))
+    np.testing.assert_allclose(doc.header["$LIMMAX"][:2], sheet_mm)                    # not always 420 x 297
+    np.testing.assert_allclose(doc.header["$EXTMIN"][:2], points.min(axis=0), atol=1e-9)  # not +1e20
+    np.testing.assert_allclose(doc.header["$EXTMAX"][:2], points.max(axis=0), atol=1e-9)  # not -1e20
+    assert 0 <= doc.header["$EXTMIN"][0] < doc.header["$EXTMAX"][0] <= sheet_mm[0]

@@ -586,3 +586,26 @@ def test_every_part_is_made_at_double_precision():
     solid = make_solid(mesh, scale_mm=40.0, options=SolidOptions(mode="hinged"))
     assert len(solid.manifold.decompose()) == 1 and solid.manifold.genus() == solid.expected_genus
     assert all(b.volume() > 0 for b in solid.manifold.decompose())
+
+
+def test_the_3mf_object_is_named_after_the_design(tmp_path):
+    import zipfile
+    from xml.etree import ElementTree
+
+    solid, _ = solid_of("energy-bilayer", "shell")
+    name = "vase & <co> \u00e9"                              # escaped in the XML, read back as given
+    write_solid(solid, tmp_path, name=name)
+    with zipfile.ZipFile(tmp_path / "model.3mf") as z:
+        root = ElementTree.fromstring(z.read("3D/3dmodel.model"))
+    objects = [e for e in root.iter() if e.tag.endswith("}object")]
+    assert [e.get("name") for e in objects] == [name]        # not trimesh's "geometry_0"
+    assert list(trimesh.load(tmp_path / "model.3mf").geometry) == [name]
+    # through cko fabricate: the design's name
+    t = cko.solve({"name": "bilayer", "kind": "energy", "n": 8,
+                   "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}, {"h1": 0.6, "h2": 0.2, "barrier": 2e-3}]}
+                  ).tessellation
+    cko.fabricate_design(t, tmp_path / "fab", name="bilayer",
+                         options=cko.FabricationOptions(scale_mm=40.0, solid="shell"))
+    with zipfile.ZipFile(tmp_path / "fab" / "model.3mf") as z:
+        root = ElementTree.fromstring(z.read("3D/3dmodel.model"))
+    assert [e.get("name") for e in root.iter() if e.tag.endswith("}object")] == ["bilayer"]

@@ -149,6 +149,32 @@ def test_a_second_design_in_the_directory_leaves_no_outputs_of_the_first(templat
 
 
 # ---------------------------------------------------------------------- 3. exit 3: nothing moved into place
+#: A crease-pattern check that fails, injected into the ``cko`` process (``sitecustomize`` on its path): no
+#: input makes a correct pattern fail its own checks, so the failure is made (before the fix of flat-folded
+#: signs, ``--state folded`` of a design folded flat did: every valley came out a mountain).
+_FAILING_PATTERN_CHECK = """
+import cko.fabrication.crease_pattern as _cp
+from cko.check import Check as _Check
+
+_real = _cp._pattern_checks
+
+
+def _failing(*args, **kwargs):
+    return _real(*args, **kwargs) + [_Check("mountain/valley injected to fail", False, 1.0, 0.0)]
+
+
+_cp._pattern_checks = _failing
+"""
+
+
+@pytest.fixture(scope="module")
+def failing_pattern(tmp_path_factory):
+    """The environment of a ``cko`` run whose crease-pattern checks fail (:data:`_FAILING_PATTERN_CHECK`)."""
+    d = tmp_path_factory.mktemp("inject")
+    (d / "sitecustomize.py").write_text(_FAILING_PATTERN_CHECK)
+    return {"PYTHONPATH": os.pathsep.join([str(d)] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
+
+
 def _assert_check_failed(r):
     lines = r.stderr.splitlines()
     assert r.code == EXIT_CHECK_FAILED, r.stderr
@@ -158,16 +184,16 @@ def _assert_check_failed(r):
 
 
 @pytest.mark.slow
-def test_a_failed_crease_pattern_check_exits_3_with_nothing_moved(templates, tree):
+def test_a_failed_crease_pattern_check_exits_3_with_nothing_moved(templates, tree, failing_pattern):
     d = _copy(templates, "b", tree / "d")
     before = snapshot(tree)
-    _assert_check_failed(run_cko("fabricate", d, "--state", "folded"))    # folds flat: every crease mountain
+    _assert_check_failed(run_cko("fabricate", d, "--state", "folded", env=failing_pattern))
     assert_files_unchanged(before, tree)                                    # no file, no record, no temporary
     assert not (d / "fabrication.json").exists() and _outputs(d) == []
-    r = run_cko("fabricate", d)                                             # a good run, then a failing one
+    r = run_cko("fabricate", d, "--state", "folded")                        # a good run (folded flat), then a failing one
     assert r.code == 0, r.stderr
     before = snapshot(tree)
-    _assert_check_failed(run_cko("fabricate", d, "--state", "folded"))
+    _assert_check_failed(run_cko("fabricate", d, "--state", "folded", env=failing_pattern))
     assert_files_unchanged(before, tree)                                    # the good run's files and records
     assert_records_true(d)
     assert_no_partial(d)

@@ -27,6 +27,7 @@ kind included as a cross-check, to ezdxf's strict reader
 
 from __future__ import annotations
 
+import math
 import io
 import itertools
 import os
@@ -342,12 +343,13 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
     >>> with tempfile.TemporaryDirectory() as d:
     ...     w = write_dxf(cko.crease_pattern(t, scale_mm=40.0), os.path.join(d, "cp.dxf"))
     ...     os.path.basename(w.paths[0]), len(w.checks), all(c.passed for c in w.checks)
-    ('cp.dxf', 9, True)
+    ('cp.dxf', 10, True)
     """
     check_cuttable(pattern, options)
     outlines, creases, layers, lengths, labels = _sheet_content(pattern, sheet, options)
     segments, crease = _crease_segments(creases, layers, options)
     doc, placeholder = _document(pattern, outlines, len(segments) + len(labels), options, title)
+    _set_extents(doc, pattern.sheet_mm, _drawing_points(segments, [np.asarray(o.exterior.coords) for o in outlines]))
     auditor = doc.audit()
     if auditor.has_errors:
         raise VerificationError(f"{path}: ezdxf audit found {len(auditor.errors)} errors before writing")
@@ -451,6 +453,34 @@ def _document(pattern, outlines, bulk_count, options, title):
     return doc, placeholder
 
 
+def _drawing_points(segments, rings):
+    """Every end point of the segments ``(S, 2, 2)`` and vertex of the outline rings (each ``(k, 2)``), mm."""
+    return np.concatenate([np.asarray(segments, float).reshape(-1, 2)] + [np.asarray(r, float)[:, :2] for r in rings]
+                          + [np.empty((0, 2))])
+
+
+def _set_extents(doc, sheet_mm, points):
+    """``$EXTMIN``/``$EXTMAX``: the drawing's bounding box (its lines and outlines; the labels lie inside the
+    outlines), ``$LIMMIN``/``$LIMMAX``: the sheet, mm.  ezdxf leaves the extents at its invalid defaults
+    (+-1e20) and the limits at 420 x 297 whatever the sheet."""
+    msp = doc.modelspace()                          # ezdxf copies the model space's into the header on saving
+    if len(points):
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        msp.reset_extents((float(lo[0]), float(lo[1]), 0.0), (float(hi[0]), float(hi[1]), 0.0))
+    msp.reset_limits((0.0, 0.0), (float(sheet_mm[0]), float(sheet_mm[1])))
+
+
+def _extent_check(doc, sheet_mm, points, atol):
+    """The header's extents against the bounding box of ``points`` re-read, and its limits against the sheet."""
+    want = [(0.0, 0.0), tuple(map(float, sheet_mm[:2]))]
+    if len(points):
+        want += [tuple(points.min(axis=0)), tuple(points.max(axis=0))]
+    got = [doc.header.get(k, (math.inf, math.inf)) for k in ("$LIMMIN", "$LIMMAX", "$EXTMIN", "$EXTMAX")[:len(want)]]
+    off = max(float(np.max(np.abs(np.asarray(g, float)[:2] - np.asarray(w)))) for g, w in zip(got, want))
+    return Check("DXF header extents the drawing's and limits the sheet's ($EXTMIN/$EXTMAX, $LIMMIN/$LIMMAX; "
+                 "max deviation, mm)", off <= atol, off, atol)
+
+
 #: One LINE entity of DXF R2010 as ezdxf writes it with explicit layer, colour, linetype CONTINUOUS and
 #: lineweight 0: handle (hex), owner handle, layer, ACI colour, start x, y and end x, y (shortest repr).
 _LINE_ENTITY = ("  0\nLINE\n  5\n%X\n330\n%s\n100\nAcDbEntity\n  8\n%s\n  6\nCONTINUOUS\n 62\n%d\n370\n0\n"
@@ -539,7 +569,7 @@ def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=Dx
     list of Check
         Units, audit, entities and colours, outlines (closed, simple, areas),
         creases (layer and length), nothing drawn twice, creases inside their
-        outlines, everything on the sheet.
+        outlines, everything on the sheet, the header's extents (the drawing's) and limits (the sheet).
     """
     try:
         doc, bulk = _read_dxf(path)          # the strict reader: a structural fault is a failed check
@@ -569,6 +599,8 @@ def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=Dx
     checks.append(Check("DXF creases inside their outline (outside)", outside == 0, outside, 0))
     off = _overhang(np.concatenate([seg, edges]).reshape(-1, 2), sheet_mm)
     checks.append(Check("DXF geometry on the sheet (max overhang, mm)", off <= atol, off, atol))
+    checks.append(_extent_check(doc, sheet_mm, _drawing_points(seg, [np.asarray(p.exterior.coords) for p in shapes]),
+                                atol))
     return checks
 
 

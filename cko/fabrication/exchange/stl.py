@@ -9,7 +9,9 @@ verified) from the facet mesh of the job's state and writes it with
 from __future__ import annotations
 
 import os
+import zipfile
 from importlib.util import find_spec
+from xml.etree import ElementTree
 
 import numpy as np
 import trimesh
@@ -51,11 +53,11 @@ def write(job, directory):
         notes.append(f"truss bars of radius {solid.options.bar_radius_mm:.3g} mm (limited by the design's "
                      f"clearances at {job.scale_mm:g} mm per unit) are thinner than {PRINTABLE_BAR_RADIUS_MM:g} mm, "
                      "which most printers need: use a larger scale")
-    files = write_solid(solid, directory)
+    files = write_solid(solid, directory, name=job.name)
     return Written(files.paths, list(solid.checks) + files.checks, notes)
 
 
-def write_solid(solid: Solid, directory, *, stem="model"):
+def write_solid(solid: Solid, directory, *, stem="model", name=None):
     """Write the solid as binary STL (mm) and, when :func:`can_write_3mf`, 3MF; verify each file.
 
     The files hold the solid's surface with its vertices rounded to float32
@@ -76,6 +78,8 @@ def write_solid(solid: Solid, directory, *, stem="model"):
         Existing directory.
     stem : str
         File name without extension.
+    name : str or None
+        The 3MF object's name (slicers list the object by it; default ``stem``).
 
     Returns
     -------
@@ -93,7 +97,7 @@ def write_solid(solid: Solid, directory, *, stem="model"):
     >>> with tempfile.TemporaryDirectory() as d:
     ...     w = write_solid(solid, d)
     >>> [os.path.basename(p) for p in w.paths], [c.passed for c in w.checks]
-    (['model.stl', 'model.3mf'], [True, True, True, True, True, True])
+    (['model.stl', 'model.3mf'], [True, True, True, True, True, True, True])
 
     Raises
     ------
@@ -113,7 +117,7 @@ def write_solid(solid: Solid, directory, *, stem="model"):
                                 "(parts closer than the rounding touch)")
     out = Written([], [])
     for kind in ("stl", "3mf") if can_write_3mf() else ("stl",):
-        out = out + _write_verified(mesh, solid.mesh.bounds, directory, stem, kind)
+        out = out + _write_verified(mesh, solid.mesh.bounds, directory, stem, kind, name or stem)
     return out
 
 
@@ -126,20 +130,33 @@ def _float32_mesh(mesh):
     return trimesh.Trimesh(verts[used].astype(np.float64), faces.reshape(-1, 3), process=False)
 
 
-def _write_verified(mesh, bounds, directory, stem, kind):
+def _write_verified(mesh, bounds, directory, stem, kind, name):
     final = os.path.join(directory, f"{stem}.{kind}")
-    data = mesh.export(file_type=kind)
+    if kind == "3mf":                       # one object, named (trimesh names a bare mesh "geometry_0")
+        scene = trimesh.Scene()
+        scene.add_geometry(mesh, geom_name=name, node_name=name)
+        data = scene.export(file_type=kind)
+    else:
+        data = mesh.export(file_type=kind)
     with atomic_path(final) as tmp:
         with open(tmp, "wb") as f:
             f.write(data)
-        checks = _verify_file(tmp, kind, len(mesh.faces), bounds)
+        checks = _verify_file(tmp, kind, len(mesh.faces), bounds, name)
     return Written([final], checks)
 
 
-def _verify_file(path, kind, triangles, bounds):
-    """Re-read a written STL/3MF: the triangles written, a closed volume, the solid's bounding box.
+def _3mf_object_names(path):
+    """The ``name`` of every ``object`` of a 3MF file's model part (``3D/3dmodel.model``), read with the
+    standard library's zip and XML parsers (None for an object without one)."""
+    with zipfile.ZipFile(path) as z, z.open("3D/3dmodel.model") as f:
+        return [e.get("name") for e in ElementTree.parse(f).iter() if e.tag.rpartition("}")[2] == "object"]
 
-    Returns the three checks (passed); raises VerificationError naming every failed one.
+
+def _verify_file(path, kind, triangles, bounds, object_name=None):
+    """Re-read a written STL/3MF: the triangles written, a closed volume, the solid's bounding box; a 3MF's
+    one object named ``object_name``.
+
+    Returns the checks (passed); raises VerificationError naming every failed one.
     """
     back = trimesh.load_mesh(path, file_type=kind, process=False)
     if isinstance(back, trimesh.Scene):
@@ -157,6 +174,11 @@ def _verify_file(path, kind, triangles, bounds):
               Check(f"{name}: bounding box of the solid (max deviation, mm)", dev <= atol, dev, atol)]
     problems = {0: f"{len(back.faces)} triangles instead of {triangles}", 1: "not a closed volume",
                 2: f"bounding box off by {dev:.3g} mm (tolerance {atol:.3g})"}
+    if kind == "3mf":
+        names = _3mf_object_names(path)
+        named = names == [object_name]
+        checks.append(Check(f"{name}: one object, named after the design (0 = yes)", named, 0 if named else 1, 0))
+        problems[3] = f"objects {names} instead of one named {object_name!r}"
     bad = [problems[i] for i, c in enumerate(checks) if not c.passed]
     if bad:
         raise VerificationError(f"re-read {kind.upper()} file {os.path.basename(path)!r} failed verification: "
