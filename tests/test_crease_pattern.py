@@ -424,3 +424,37 @@ def test_overlaps_count_shared_area_not_shared_edges_or_corners():
     assert _overlaps([square, shapely.affinity.translate(right, -1e-3)])      # 1e-3 of the area in common
     assert _overlaps([square, shapely.Polygon([(0.2, 0.2), (0.4, 0.2), (0.3, 0.4)])])     # one inside the other
     assert not _overlaps([square, shapely.affinity.translate(right, -1e-15)])     # rounding, not an overlap
+
+
+@pytest.mark.parametrize("name", sorted(PAPER_DESIGNS))
+def test_every_label_reads_upright_in_the_pattern_the_dxf_and_the_preview(paper, name, tmp_path):
+    from xml.etree import ElementTree
+
+    from cko.fabrication.exchange.previews import write_previews
+
+    t, scale = paper[name]
+    cp = crease_pattern(t, scale_mm=scale)
+    labels = [lb for p in cp.pieces for lb in p.labels]
+    assert labels
+    angle = np.array([lb.angle for lb in labels])
+    assert np.all((angle > -90.0) & (angle <= 90.0)), angle[(angle <= -90.0) | (angle > 90.0)]
+    # each tab's code still runs along its tab's base (turned by 180 at most): the line is kept
+    for p in cp.pieces:
+        for tab in p.tabs:
+            lb = next(lb for lb in p.labels if lb.text == tab.code and np.allclose(lb.xy, tab.polygon.mean(axis=0)))
+            a, b = tab.polygon[:2]
+            base = np.degrees(np.arctan2(b[1] - a[1], b[0] - a[0]))
+            assert abs(((lb.angle - base) + 90.0) % 180.0 - 90.0) < 1e-9
+    # the DXF as ezdxf reads it, and the SVG preview's transforms
+    rotations = []
+    for s in range(cp.sheets):
+        path = tmp_path / f"s{s}.dxf"
+        write_dxf(cp, path, sheet=s)
+        rotations += [e.dxf.rotation for e in ezdxf.readfile(path).modelspace().query("TEXT")]
+    assert len(rotations) == len(labels)
+    assert all(-90.0 < r <= 90.0 for r in rotations)
+    write_previews(cp, t, tmp_path, scale_mm=scale)
+    svg = ElementTree.parse(tmp_path / "pattern.svg").getroot()
+    turns = [float(m.group(1)) for e in svg.iter() if e.tag.endswith("}text")
+             for m in [re.match(r"rotate\(([-0-9.e]+) ", e.get("transform") or "rotate(0 ")] if m]
+    assert turns and all(-90.0 <= r < 90.0 for r in turns)          # SVG turns clockwise: -angle

@@ -262,7 +262,7 @@ class Piece:
         self.tabs = [Tab(f(t.polygon), t.edge, t.code, t.partner) for t in self.tabs]
         self._outline = None if moved is None else (self.vertices, list(self.tabs), moved)
         ang = np.degrees(np.arctan2(rot[1, 0], rot[0, 0]))
-        self.labels = [Label(lb.text, f(lb.xy), lb.height, lb.angle + ang) for lb in self.labels]
+        self.labels = [Label(lb.text, f(lb.xy), lb.height, _upright(lb.angle + ang)) for lb in self.labels]
 
 
 @dataclass
@@ -643,8 +643,14 @@ def _add_labels(t, pieces, tab_mm):
 
 
 def _edge_angle(a, b):
-    ang = np.degrees(np.arctan2(b[1] - a[1], b[0] - a[0]))
-    return float((ang + 90.0) % 180.0 - 90.0)        # readable: never upside down
+    """The direction of the edge ``a -> b`` as an upright text angle, degrees (:func:`_upright`)."""
+    return _upright(np.degrees(np.arctan2(b[1] - a[1], b[0] - a[0])))
+
+
+def _upright(angle):
+    """``angle`` (degrees) turned by a multiple of 180 into ``(-90, 90]``: the text runs along the same line
+    and reads from left to right (or upwards), never upside down; labels are centred, so they stay put."""
+    return float(-((90.0 - float(angle)) % 180.0 - 90.0)) + 0.0          # + 0.0: no -0.0
 
 
 def _inward(p, e, centre, dist):
