@@ -269,8 +269,9 @@ def test_fold_file_frames_are_isometric(paper, name, tmp_path):
     e = np.array(doc["edges_vertices"])
     flat, solid = np.array(doc["vertices_coords"]), np.array(doc["file_frames"][0]["vertices_coords"])
     assert flat.shape[1] == 2 and solid.shape[1] == 3
+    ids = np.array(doc["vertices_cko:tessellationVertex"])
     L2 = np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1)
-    L3 = np.linalg.norm(solid[e[:, 0]] - solid[e[:, 1]], axis=1)
+    L3 = np.linalg.norm(solid[ids[e[:, 0]]] - solid[ids[e[:, 1]]], axis=1)
     assert np.allclose(L2, L3, rtol=1e-9, atol=0)
     f = np.array(doc["faces_vertices"])
     assert len(f) == 2 * t.m * t.n
@@ -279,9 +280,13 @@ def test_fold_file_frames_are_isometric(paper, name, tmp_path):
     a, ang, kind = (np.array(doc[k]) for k in ("edges_assignment", "edges_foldAngle", "edges_cko:kind"))
     assert set(a[kind == "valley"]) == {"V"} and set(a[(kind == "mountain") & (a != "B")]) == {"M"}
     assert np.all(ang[a == "V"] > 0) and np.all(ang[a == "M"] < 0) and np.all(ang[a == "B"] == 0)
-    # the folded frame is the deployed design: its vertices are the tessellation's, scaled
-    V3 = t.vertices(1).reshape(-1, 3) * scale
-    assert np.allclose(solid, V3[np.array(doc["vertices_cko:tessellationVertex"])], atol=1e-12)
+    # the folded frame is the deployed design as one tube: the tessellation's vertices, scaled, its edges and faces
+    assert np.allclose(solid, t.vertices(1).reshape(-1, 3) * scale, atol=1e-12)
+    folded = doc["file_frames"][0]
+    e3, f3 = np.array(folded["edges_vertices"]), np.array(folded["faces_vertices"])
+    assert len(solid) == (t.m + 1) * t.n and len(e3) == 3 * t.m * t.n + t.n and len(f3) == 2 * t.m * t.n
+    assert sorted(map(tuple, np.sort(e3, axis=1))) == sorted(set(map(tuple, np.sort(ids[e], axis=1))))
+    assert list(folded["edges_assignment"]).count("B") == 2 * t.n                   # the end rings only
 
 
 def test_fold_isometry_check_fails_on_a_distorted_frame(paper):

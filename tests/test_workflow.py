@@ -93,12 +93,13 @@ def test_example_catalog_files_are_valid(example_run):
     truss = trimesh.load(out / "bistable-layer/model.stl")
     assert truss.is_volume and 1 - truss.euler_number // 2 == 4 * 8 - 2 * 8 + 1     # genus E - V + 1: 32 bars, 16 joints
     assert not (out / "cone-sheet/model.stl").exists()      # developable: no solid unless asked
-    # FOLD: isometric frames
+    # FOLD: isometric frames, each pattern edge mapped to its edge of the folded tube
     fold = json.loads((out / "cone-sheet/pattern.fold").read_text())
     e = np.array(fold["edges_vertices"])
+    ids = np.array(fold["vertices_cko:tessellationVertex"])
     flat, solid = np.array(fold["vertices_coords"]), np.array(fold["file_frames"][0]["vertices_coords"])
     assert np.allclose(np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1),
-                       np.linalg.norm(solid[e[:, 0]] - solid[e[:, 1]], axis=1), rtol=1e-9)
+                       np.linalg.norm(solid[ids[e[:, 0]]] - solid[ids[e[:, 1]]], axis=1), rtol=1e-9)
     # units: analysis only, no fabrication files
     unit = json.loads((out / "unit-fig5/analysis.json").read_text())
     assert unit["barrier"] == pytest.approx(valley_barrier(6, 1, 2, 5, 1.5)[0], rel=1e-9)   # brute force, (2.2)

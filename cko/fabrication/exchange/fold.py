@@ -1,10 +1,16 @@
 """FOLD 1.2 files (edemaine/fold): the crease pattern and the folded form in one file.
 
 The key frame is the ``creasePattern`` (2D, mm, the nested pieces side by
-side sheet after sheet); ``file_frames[0]`` is the ``foldedForm`` with the same
-vertices, edges and faces in 3D (deployed state, mm).  Every edge has the
-same length in both frames (:func:`fold_isometry`): the file itself proves
-that the pattern folds into the design.  ``edges_foldAngle`` is in degrees,
+side sheet after sheet, as cut); ``file_frames[0]`` is the ``foldedForm``: the
+tube as designed, one connected surface in 3D (the state asked for, mm): the
+tessellation's ``(m + 1) n`` vertices (a vertex of the pattern on several
+pieces, or on both sides of a seam, is one vertex there), its ``3 m n + n``
+edges (``2 m n`` mountain and valley creases, ``(m - 1) n`` on the inner rings,
+``2 n`` on the end rings, its boundary) and ``2 m n`` triangles: the glue seams
+are ordinary creases.  ``vertices_cko:tessellationVertex`` maps each
+pattern vertex to its folded vertex, and every pattern edge has the length of
+its folded edge (:func:`fold_isometry`): the file itself proves that the
+pattern folds into the design.  ``edges_foldAngle`` is in degrees,
 positive valley, negative mountain, 0 on the boundary; ``faces_vertices``
 run counter-clockwise in the crease pattern.  Custom keys are namespaced
 ``cko:``.
@@ -54,10 +60,12 @@ def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
     from ... import __version__
 
     geometry = LazyGeometry(t) if geometry is None else geometry
-    arrays = _pieces_arrays(pattern, geometry.vertices(states).reshape(-1, 3) * pattern.scale_mm)
+    arrays = _pieces_arrays(pattern)
     topo = {"edges_vertices": arrays["edges"], "faces_vertices": arrays["faces"]}
     creases = {"edges_assignment": arrays["assignment"], "edges_foldAngle": arrays["fold_angle"]}
     attributes = ["manifold", "orientable", "convexFaces", "noCuts", "noJoins"]
+    mesh = geometry.facet_mesh(states)
+    boundary = ~np.isfinite(mesh.fold_angle)
     folded = {
         "frame_title": "folded form (deployed)" if states in (1, "deployed") else "folded form",
         "frame_classes": ["foldedForm"],
@@ -65,9 +73,11 @@ def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
         "frame_unit": "mm",
         "frame_parent": 0,
         "frame_inherit": False,
-        "vertices_coords": arrays["coords3"],
-        **topo,
-        **creases,
+        "vertices_coords": (np.asarray(mesh.vertices) * pattern.scale_mm).tolist(),
+        "edges_vertices": np.asarray(mesh.edges).tolist(),
+        "faces_vertices": np.asarray(mesh.faces).tolist(),
+        "edges_assignment": mesh.assignment.tolist(),
+        "edges_foldAngle": np.where(boundary, 0.0, mesh.fold_angle).tolist(),
     }
     return {
         "file_spec": 1.2,
@@ -89,20 +99,18 @@ def fold_document(pattern, t, *, states=1, title="cko design", geometry=None):
     }
 
 
-def _pieces_arrays(pattern, V3):
+def _pieces_arrays(pattern):
     """The pieces of ``pattern`` numbered one after the other, as JSON-ready lists.
 
-    ``coords2`` side by side sheet after sheet (mm), ``coords3`` the 3D
-    vertices ``V3`` (mm) of each piece's tessellation vertices, ``edges`` and
-    ``faces`` renumbered, ``assignment``, ``fold_angle`` (0 on the boundary),
-    ``kind``, ``vertex_id``, ``piece_of_face``.
+    ``coords2`` side by side sheet after sheet (mm), ``edges`` and ``faces``
+    renumbered, ``assignment``, ``fold_angle`` (0 on the boundary), ``kind``,
+    ``vertex_id`` (each vertex's tessellation vertex), ``piece_of_face``.
     """
     W, _ = pattern.sheet_mm
-    parts = {k: [] for k in ("coords2", "coords3", "edges", "assignment", "fold_angle", "faces", "vertex_id")}
+    parts = {k: [] for k in ("coords2", "edges", "assignment", "fold_angle", "faces", "vertex_id")}
     kind, piece_of_face, base = [], [], 0
     for k, p in enumerate(pattern.pieces):
         parts["coords2"].append(p.vertices + np.array([p.sheet * (W + SHEET_GAP_MM), 0.0]))
-        parts["coords3"].append(V3[p.vertex_id])
         parts["vertex_id"].append(p.vertex_id)
         parts["edges"].append(p.edges + base)
         parts["assignment"].append(p.assignment)
@@ -116,7 +124,12 @@ def _pieces_arrays(pattern, V3):
 
 
 def fold_isometry(doc):
-    """Largest relative difference of an edge's length between the two frames of a FOLD object.
+    """Largest relative difference between a pattern edge's length and its folded edge's, in a FOLD object.
+
+    Each edge of the crease-pattern frame is mapped to the folded-form frame by
+    ``vertices_cko:tessellationVertex`` (the identity when the folded frame has
+    the pattern's own vertices); the images must be edges of the folded frame
+    and cover every one of them, or the check fails (infinite error).
 
     Returns
     -------
@@ -125,13 +138,19 @@ def fold_isometry(doc):
     """
     e = np.asarray(doc["edges_vertices"], int)
     folded = doc["file_frames"][0]
-    e3 = np.asarray(folded.get("edges_vertices", doc["edges_vertices"]), int)
+    e3 = np.asarray(folded.get("edges_vertices", doc["edges_vertices"]), int).reshape(-1, 2)
     flat = np.asarray(doc["vertices_coords"], float)
     solid = np.asarray(folded["vertices_coords"], float)
-    same_topology = e.shape == e3.shape and bool(np.all(e == e3))
-    L2 = np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1)
-    L3 = np.linalg.norm(solid[e[:, 0]] - solid[e[:, 1]], axis=1)
-    err = float(np.max(np.abs(L2 - L3) / L3)) if same_topology else np.inf
+    image = np.asarray(doc.get("vertices_cko:tessellationVertex", np.arange(len(flat))), int)[e]
+    err = np.inf
+    if len(image) and image.min() >= 0 and image.max() < len(solid):
+        n = len(solid)
+        keys = np.unique(np.sort(e3, axis=1) @ np.array([n, 1]))
+        mapped = np.sort(image, axis=1) @ np.array([n, 1])
+        if len(keys) == len(e3) and np.array_equal(np.unique(mapped), keys):    # the same edges, each once
+            L2 = np.linalg.norm(flat[e[:, 0]] - flat[e[:, 1]], axis=1)
+            L3 = np.linalg.norm(solid[image[:, 0]] - solid[image[:, 1]], axis=1)
+            err = float(np.max(np.abs(L2 - L3) / L3))
     return Check("FOLD frames isometric (max relative edge-length difference)", err <= tol.FOLD_ISOMETRY_RTOL,
                  err, tol.FOLD_ISOMETRY_RTOL)
 
