@@ -105,9 +105,9 @@ def test_a_kerf_offsets_every_outline_outward_by_half_of_it(pattern, tmp_path):
 
 # ------------------------------------------------------------------------------- verify_dxf catches damage
 def _verify(pattern, path, options=DxfOptions()):
-    from cko.fabrication.exchange.dxf import _sheet_content
+    from cko.fabrication.exchange.dxf import sheet_content
 
-    outlines, creases, layers, lengths, _ = _sheet_content(pattern, 0, options)
+    outlines, creases, layers, lengths, _ = sheet_content(pattern, 0, options)
     return {c.name: c for c in verify_dxf(path, outlines=outlines, creases=creases, layers=layers,
                                           lengths=lengths, sheet_mm=pattern.sheet_mm, options=options)}
 
@@ -232,17 +232,6 @@ def test_perforations_refuse_the_first_crease_too_short():
     q = np.array([[5.0, 0.0], [1.5, 0.0], [0.0, 1.8]])
     with pytest.raises(FabricationError, match="a crease of 1.500 mm is too short to perforate"):
         dxf_module.perforations(p, q, cut_mm=1.0, bridge_mm=1.0, margin_mm=1.0)
-
-
-@pytest.fixture(scope="module")
-def strips():
-    """Three non-developable strips (figure 8(a), 3 x 8) on two 200 x 150 mm sheets: join tabs, rotated labels."""
-    from cko.bench.problems import FIG8A, surface_spec
-
-    t = cko.solve(surface_spec("f8a", FIG8A, 3, 8)).tessellation
-    cp = cko.crease_pattern(t, scale_mm=5.0, sheet_mm=(200.0, 150.0))
-    assert cp.sheets == 2
-    return cp
 
 
 def _ezdxf_reference(pattern, sheet, options, title, path):

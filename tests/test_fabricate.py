@@ -37,15 +37,16 @@ def test_developable_design_gets_pattern_files_and_no_solid(tmp_path):
     d = designed(tmp_path, "fig10a")
     r = run("fabricate", d)
     assert r.returncode == 0, r.stderr
-    assert listing(d) == ["crease_pattern.dxf", "design.json", "fabrication.json", "model.svg", "pattern.fold",
-                          "pattern.svg"]                                        # fabrication.json: the record
+    assert listing(d) == ["crease_pattern.dxf", "crease_pattern.svg", "design.json", "fabrication.json", "model.svg",
+                          "pattern.fold", "pattern.svg"]                        # fabrication.json: the record
     assert "fabrication checks passed (scale 5 mm per unit)" in r.stdout
     assert "cko fabricate: DXF" in r.stderr                         # progress on stderr
     design = json.loads((d / "design.json").read_text())
     fab = [c for c in design["checks"] if c.get("stage") == "fabrication"]
     assert fab and all(c["passed"] for c in fab)
     assert any("FOLD frames isometric" in c["name"] for c in fab)
-    assert design["fabrication"]["files"] == ["crease_pattern.dxf", "pattern.fold", "pattern.svg", "model.svg"]
+    assert design["fabrication"]["files"] == ["crease_pattern.dxf", "crease_pattern.svg", "pattern.fold", "pattern.svg",
+                                             "model.svg"]
     assert json.loads((d / "fabrication.json").read_text())["files"] == design["fabrication"]["files"]
     assert design["fabrication"]["options"]["solid"] == "none"
     # a second run replaces, not duplicates, the fabrication checks
@@ -90,7 +91,7 @@ def test_several_sheets_then_one_removes_the_stale_files(tmp_path):
     sheets = [f for f in listing(d) if f.startswith("crease_pattern_")]
     assert len(sheets) >= 2 and "crease_pattern.dxf" not in listing(d)
     assert run("fabricate", d, "--sheet", "A3").returncode == 0
-    assert [f for f in listing(d) if f.startswith("crease_pattern")] == ["crease_pattern.dxf"]
+    assert [f for f in listing(d) if f.startswith("crease_pattern")] == ["crease_pattern.dxf", "crease_pattern.svg"]
 
 
 @pytest.mark.slow
@@ -151,4 +152,4 @@ def test_fabricate_api_returns_the_files(tmp_path):
     d = designed(tmp_path, "fig11a", solid="none")
     res = fabricate(d, scale_mm=40.0)
     assert res.passed and {p.split("/")[-1] for p in res.files} >= {"crease_pattern.dxf", "pattern.fold"}
-    assert set(res.seconds) == {"crease pattern", "dxf", "fold", "preview"}           # one entry per format written
+    assert set(res.seconds) == {"crease pattern", "dxf", "svg", "fold", "preview"}    # one entry per format written

@@ -221,7 +221,7 @@ def test_fabricate_builds_each_geometry_once(monkeypatch, tmp_path, surface):
     assert calls.count["crease pattern"] == 1               # FOLD and the previews reuse it
     # one union per piece's outline (nesting, checks, DXF, preview share it), one per DXF check of what it re-read
     pieces = calls.results["crease pattern"][0].pieces
-    assert calls.count["polygon union"] <= len(pieces) + sum(n.endswith(".dxf") for n in names)
+    assert calls.count["polygon union"] <= len(pieces) + sum(n.startswith("crease_pattern") for n in names)
     # the solid: built once, its plan and each convex part once (the volume check reuses the plan's parts)
     assert calls.count["solid"] == 1
     for label in ("hull", "convex hull (qhull)"):
@@ -268,8 +268,11 @@ def test_fold_file_reuses_the_pattern_and_the_shared_vertices(monkeypatch, surfa
     before = geometry.builds.copy()
     calls = _counting(monkeypatch)
     doc = fold_document(cp, t, geometry=geometry)
-    assert sum(calls.count.values()) == 0, dict(calls.count)     # no pattern, no new 3D vertices
-    assert calls.geometries == [] and geometry.builds == before    # the pattern's deployed vertices, shared
+    # no pattern, no new 3D vertices or fold angles: the folded tube's facet mesh from the pattern's, shared
+    assert dict(calls.count) == {"facet mesh": 1}, dict(calls.count)
+    assert geometry.builds - before == Counter({"facet mesh (deployed)": 1})
+    assert fold_document(cp, t, geometry=geometry) == doc and geometry.builds - before == Counter(
+        {"facet mesh (deployed)": 1})                            # built once, then shared
     assert cko.fabrication.exchange.fold.fold_isometry(doc).passed
 
 

@@ -122,7 +122,7 @@ def test_fabricate_removes_only_its_own_earlier_outputs(templates, tree):
     assert os.path.islink(d / "crease_pattern_7.dxf")
     assert not (d / "crease_pattern_3.dxf").exists()                        # listed, cko's name, a regular file
     listed = _read(d / "fabrication.json")["files"]
-    assert listed == ["crease_pattern.dxf", "pattern.fold", "pattern.svg", "model.svg"]
+    assert listed == ["crease_pattern.dxf", "crease_pattern.svg", "pattern.fold", "pattern.svg", "model.svg"]
     assert all((d / f).is_file() for f in listed)
     assert_no_partial(d)
 

@@ -249,7 +249,8 @@ def test_an_interrupted_run_leaves_no_complete_looking_file(tmp_path):
     proc.wait(timeout=30)
     assert written()                                  # killed inside the job: its work directory is left over
     json.loads((out / "design.json").read_text())     # the finished job's output is complete
-    finals = ("fabrication.json", "pattern.svg", "model.svg", "model.stl", "crease_pattern.dxf", "pattern.fold")
+    finals = ("fabrication.json", "pattern.svg", "model.svg", "model.stl", "crease_pattern.dxf", "crease_pattern.svg",
+              "pattern.fold")
     assert not [f for f in finals if (out / f).exists()]          # nothing of the killed job under a final name
     # Snakemake's own handling: unlock, rerun; the killed job runs again and its debris is cleared
     assert snakemake(d, "--unlock", "--config", "catalog=c.yaml", "figures=False").returncode == 0

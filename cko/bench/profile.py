@@ -93,6 +93,8 @@ STAGES = [
     ("cko.fabrication.crease_pattern", "crease_pattern", "crease pattern", "crease pattern (shared)"),
     ("cko.fabrication.exchange.dxf", "write_dxf", "DXF write", "crease_pattern.dxf"),
     ("cko.fabrication.exchange.dxf", "verify_dxf", "DXF verify (re-read)", "crease_pattern.dxf"),
+    ("cko.fabrication.exchange.svg", "cutter_svg", "SVG cutter file write", "crease_pattern.svg"),
+    ("cko.fabrication.exchange.svg", "verify_cutter_svg", "SVG cutter file verify (re-read)", "crease_pattern.svg"),
     ("cko.fabrication.exchange.fold", "fold_document", "FOLD (document, write, re-read)", "pattern.fold"),
     ("cko.fabrication.exchange.fold", "write_fold", "FOLD (document, write, re-read)", "pattern.fold"),
     ("cko.fabrication.preview", "pattern_svg", "previews: pattern.svg", "pattern.svg"),
@@ -111,6 +113,7 @@ STAGES = [
 SECTIONS = [
     ("crease pattern", "crease pattern", "crease pattern (shared)"),
     ("DXF", "DXF write", "crease_pattern.dxf"),
+    ("SVG", "SVG cutter file write", "crease_pattern.svg"),
     ("FOLD", "FOLD (document, write, re-read)", "pattern.fold"),
     ("PREVIEW", "previews: read-back, other", "pattern.svg + model.svg"),
     ("STL", "solid: other (volume bound, trimesh)", "model.stl + model.3mf"),
@@ -119,6 +122,7 @@ SECTIONS = [
 #: Stage order of the report (pipeline order).
 ORDER = ["spec + solve", "checks", "design.json write", "design.json read + update (fabricate)",
          "fabricate: setup, moving files", "crease pattern", "DXF write", "DXF verify (re-read)",
+         "SVG cutter file write", "SVG cutter file verify (re-read)",
          "FOLD (document, write, re-read)", "previews: pattern.svg", "previews: model.svg (drawing)", "facet mesh",
          "previews: read-back, other", "solid plan (facets, joints, corner cuts)",
          "solid parts (convex hulls)", "solid booleans (union, end cut)", "solid verification",
@@ -130,7 +134,9 @@ ALLOWED = {
     "crease pattern (shared)": {"crease pattern", "3D vertices (deployed)", "fold angles", "flat fans",
                                 "outline unions"},
     "crease_pattern.dxf": set(),
-    "pattern.fold": {"3D vertices (deployed)"},
+    "crease_pattern.svg": set(),
+    # the folded-form frame: the tube's facet mesh, from the shared vertices and fold angles
+    "pattern.fold": {"3D vertices (deployed)", "fold angles", "facet mesh (deployed)"},
     "pattern.svg": set(),
     "model.svg": {"3D vertices (deployed)", "3D vertices (folded)", "fold angles", "facet mesh (deployed)",
                   "facet mesh (folded)"},

@@ -311,7 +311,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     >>> d = tempfile.mkdtemp()
     >>> r = fabricate_design(cko.solve(spec).tessellation, d, options=FabricationOptions(scale_mm=40.0, solid="none"))
     >>> sorted(os.listdir(d)), r.passed
-    (['crease_pattern.dxf', 'model.svg', 'pattern.fold', 'pattern.svg'], True)
+    (['crease_pattern.dxf', 'crease_pattern.svg', 'model.svg', 'pattern.fold', 'pattern.svg'], True)
     >>> shutil.rmtree(d)
     """
     say = progress or (lambda msg: None)
@@ -437,7 +437,7 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
     ...     {"name": "one", "kind": "energy", "n": 8, "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}).to_dict())
     >>> r = fabricate(d, scale_mm=40.0, solid="none")
     >>> r.record["files"], r.record["status"]
-    (['crease_pattern.dxf', 'pattern.fold', 'pattern.svg', 'model.svg'], 'ok')
+    (['crease_pattern.dxf', 'crease_pattern.svg', 'pattern.fold', 'pattern.svg', 'model.svg'], 'ok')
     >>> shutil.rmtree(d)
     """
     from ..design.record import RECORD_FILE, design_path

@@ -48,6 +48,8 @@ from ...inputs import positive_number, shorten
 from .formats import Written
 
 __all__ = ["COLOUR_PROFILES", "DxfOptions", "write", "write_dxf", "verify_dxf", "perforation", "perforations",
+           "sheet_content", "crease_segments", "drawing_checks", "write_sheets",
+           "require_verified",
            "check_cuttable", "kerf_problem"]
 
 #: ACI colours per layer.  ``standard``: red mountain, blue valley (ORIPA,
@@ -288,7 +290,7 @@ def check_cuttable(pattern, options):
                                    f"{scale:g} mm per unit: {problem}; {advice}")
 
 
-def _sheet_content(pattern, sheet, opts):
+def sheet_content(pattern, sheet, opts):
     """What a sheet holds: outlines, creases (with expected layer and length) and labels."""
     outlines, creases, layers, lengths, labels = [], [], [], [], []
     for piece in (p for p in pattern.pieces if p.sheet == sheet):
@@ -346,8 +348,8 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
     ('cp.dxf', 10, True)
     """
     check_cuttable(pattern, options)
-    outlines, creases, layers, lengths, labels = _sheet_content(pattern, sheet, options)
-    segments, crease = _crease_segments(creases, layers, options)
+    outlines, creases, layers, lengths, labels = sheet_content(pattern, sheet, options)
+    segments, crease = crease_segments(creases, layers, options)
     doc, placeholder = _document(pattern, outlines, len(segments) + len(labels), options, title)
     _set_extents(doc, pattern.sheet_mm, _drawing_points(segments, [np.asarray(o.exterior.coords) for o in outlines]))
     auditor = doc.audit()
@@ -360,11 +362,17 @@ def write_dxf(pattern, path, *, sheet=0, options=DxfOptions(), title=None):
             f.write(text)
         checks = verify_dxf(tmp, outlines=outlines, creases=creases, layers=layers, lengths=lengths,
                             sheet_mm=pattern.sheet_mm, options=options)
-        bad = failed(checks)
-        if bad:
-            raise VerificationError(f"{path}: DXF verification failed: " + "; ".join(
-                f"{c.name}: {c.value:g} (tolerance {c.tolerance:g})" for c in bad))
+        require_verified(path, checks, "DXF")
     return Written([os.fspath(path)], checks)
+
+
+def require_verified(path, checks, fmt):
+    """Raise :class:`~cko.errors.VerificationError` naming every failed check of the file ``path`` (inside
+    :func:`~cko.files.atomic_path`: the file is then removed)."""
+    bad = failed(checks)
+    if bad:
+        raise VerificationError(f"{path}: {fmt} verification failed: " + "; ".join(
+            f"{c.name}: {c.value:g} (tolerance {c.tolerance:g})" for c in bad))
 
 
 def write(job, directory):
@@ -379,12 +387,20 @@ def write(job, directory):
     -------
     Written
     """
+    return write_sheets(job, directory, "dxf", write_dxf)
+
+
+def write_sheets(job, directory, ext, write_one):
+    """One verified cutting file per sheet of ``job``'s pattern: ``crease_pattern.<ext>``, or
+    ``crease_pattern_<k>.<ext>`` for ``k = 1..sheets``, each by ``write_one(pattern, path, sheet=, options=,
+    title=)`` with the DXF options, titled with the design's name, the sheet, the scale and the crease style;
+    every check named after its file (the DXF's and the SVG's writers)."""
     cp, opts = job.pattern, job.options.dxf
     out = Written([], [])
     for s in range(cp.sheets):
-        fname = "crease_pattern.dxf" if cp.sheets == 1 else f"crease_pattern_{s + 1}.dxf"
+        fname = f"crease_pattern.{ext}" if cp.sheets == 1 else f"crease_pattern_{s + 1}.{ext}"
         title = f"cko {job.name}: sheet {s + 1} of {cp.sheets}, {job.scale_mm:g} mm per unit, {opts.crease} creases"
-        w = write_dxf(cp, os.path.join(directory, fname), sheet=s, options=opts, title=title)
+        w = write_one(cp, os.path.join(directory, fname), sheet=s, options=opts, title=title)
         out = out + Written(w.paths, [tagged(c, fname) for c in w.checks])
     return out
 
@@ -394,7 +410,7 @@ def _perforated(layers, options):
     return (np.asarray(layers) != "NOTES") & (options.crease == "perforated")
 
 
-def _crease_segments(creases, layers, options):
+def crease_segments(creases, layers, options):
     """The LINE segments that draw the creases, crease after crease.
 
     A crease is one segment, or its cuts (:func:`perforations`) when
@@ -579,28 +595,60 @@ def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=Dx
     msp = doc.modelspace()
     checks = _header_checks(doc, msp, options.colour_map(), bulk)
     shapes = [shapely.Polygon(np.asarray(e.get_points("xy"))) for e in msp.query("LWPOLYLINE")]
-    checks += _outline_checks(msp, shapes, outlines)
+    not_cut = sum(1 for e in msp.query("LWPOLYLINE") if not e.closed or e.dxf.layer != "CUT")
     lines = list(msp.query("LINE"))
     seg = np.concatenate([np.array([[(e.dxf.start.x, e.dxf.start.y), (e.dxf.end.x, e.dxf.end.y)] for e in lines],
                                    float).reshape(-1, 2, 2), bulk.segments])
     seg_layer = np.array([e.dxf.layer for e in lines] + bulk.layers[:len(bulk.segments)], dtype=object)
     creases = np.asarray(creases, float).reshape(-1, 2, 2)
-    owner = _owners(seg, creases, atol, _hint(len(lines), len(bulk.segments), creases, layers, options))
-    runs = _runs(seg, owner, creases)
-    checks.append(_crease_check(seg_layer, owner, runs, creases, np.asarray(layers, dtype=object), lengths, options,
+    hint = _hint(len(lines), len(bulk.segments), creases, layers, options)
+    checks += drawing_checks("DXF", seg, seg_layer, shapes, not_cut, outlines=outlines, creases=creases,
+                             layers=layers, lengths=lengths, sheet_mm=sheet_mm, options=options, hint=hint)
+    checks.append(_extent_check(doc, sheet_mm, _drawing_points(seg, [np.asarray(p.exterior.coords) for p in shapes]),
                                 atol))
+    return checks
+
+
+def drawing_checks(fmt, seg, seg_layer, shapes, not_cut, *, outlines, creases, layers, lengths, sheet_mm, options,
+                   hint=None):
+    """The checks of a cutting file's drawing as re-read, whatever its format (DXF, SVG).
+
+    Parameters
+    ----------
+    fmt : str
+        The format's name, for the checks' names.
+    seg : (S, 2, 2) float
+        Every crease segment read, mm; ``seg_layer`` (S,) its layer's name.
+    shapes : list of shapely Polygon
+        The outlines read (mm); ``not_cut`` of them were not closed or not on CUT.
+    outlines, creases, layers, lengths, sheet_mm, options
+        What the file should hold (:func:`verify_dxf`).
+    hint : (S,) int or None
+        The likely crease of each segment (-1: none): a shortcut, never a shortcut to a wrong answer.
+
+    Returns
+    -------
+    list of Check
+        Outlines (closed on CUT, simple, one per piece, areas), creases (layer and
+        length), nothing drawn twice, creases inside their outlines, everything on the sheet.
+    """
+    atol = tol.DXF_LENGTH_ATOL_MM
+    creases = np.asarray(creases, float).reshape(-1, 2, 2)
+    checks = _outline_checks(fmt, shapes, not_cut, outlines)
+    owner = _owners(seg, creases, atol, np.full(len(seg), -1) if hint is None else hint)
+    runs = _runs(seg, owner, creases)
+    checks.append(_crease_check(fmt, seg_layer, owner, runs, creases, np.asarray(layers, dtype=object), lengths,
+                                options, atol))
     edges = [np.stack([c[:-1], c[1:]], axis=1) for c in (np.asarray(s.exterior.coords) for s in shapes)]
     edges = np.concatenate(edges) if edges else np.empty((0, 2, 2))
     spans, count = _spans(seg, owner, runs, creases)
     dup = _drawn_twice(seg, runs, np.concatenate([spans, edges]), atol)
-    checks.append(Check("DXF segments drawn once (overlapping pairs)", dup == 0, dup, 0))
+    checks.append(Check(f"{fmt} segments drawn once (overlapping pairs)", dup == 0, dup, 0))
     union = shapely.union_all(shapes).buffer(atol) if shapes else shapely.Polygon()
     outside = int(np.sum(count[~shapely.covered_by(shapely.linestrings(spans), union)])) if len(spans) else 0
-    checks.append(Check("DXF creases inside their outline (outside)", outside == 0, outside, 0))
+    checks.append(Check(f"{fmt} creases inside their outline (outside)", outside == 0, outside, 0))
     off = _overhang(np.concatenate([seg, edges]).reshape(-1, 2), sheet_mm)
-    checks.append(Check("DXF geometry on the sheet (max overhang, mm)", off <= atol, off, atol))
-    checks.append(_extent_check(doc, sheet_mm, _drawing_points(seg, [np.asarray(p.exterior.coords) for p in shapes]),
-                                atol))
+    checks.append(Check(f"{fmt} geometry on the sheet (max overhang, mm)", off <= atol, off, atol))
     return checks
 
 
@@ -757,20 +805,18 @@ def _header_checks(doc, msp, colours, bulk):
                   bad_entities == 0, bad_entities, 0)]
 
 
-def _outline_checks(msp, shapes, outlines):
-    """Outlines closed, on CUT, simple, one per piece, with the pattern's areas."""
-    polys = list(msp.query("LWPOLYLINE"))
-    open_ = sum(1 for e in polys if not e.closed or e.dxf.layer != "CUT")
+def _outline_checks(fmt, shapes, not_cut, outlines):
+    """Outlines closed, on CUT (``not_cut`` are not), simple, one per piece, with the pattern's areas."""
     invalid = sum(1 for s in shapes if not s.is_valid or s.is_empty)
     area_err = np.inf
     if len(shapes) == len(outlines):
         got = sorted(s.area for s in shapes)
         want = sorted(o.area for o in outlines)
         area_err = max(abs(g - w) / w for g, w in zip(got, want)) if want else 0.0
-    return [Check("DXF outlines closed, simple, one per piece (bad outlines)",
-                  open_ == 0 and invalid == 0 and len(shapes) == len(outlines),
-                  open_ + invalid + abs(len(shapes) - len(outlines)), 0),
-            Check("DXF outline areas equal the pattern's (max relative error)", area_err <= tol.DXF_AREA_RTOL,
+    return [Check(f"{fmt} outlines closed, simple, one per piece (bad outlines)",
+                  not_cut == 0 and invalid == 0 and len(shapes) == len(outlines),
+                  not_cut + invalid + abs(len(shapes) - len(outlines)), 0),
+            Check(f"{fmt} outline areas equal the pattern's (max relative error)", area_err <= tol.DXF_AREA_RTOL,
                   area_err, tol.DXF_AREA_RTOL)]
 
 
@@ -794,7 +840,7 @@ def _hint(read, bulk, creases, layers, options):
     """Likely crease of each segment read (ezdxf's ``read`` LINEs, then ``bulk`` LINEs), -1 for no guess.
 
     In a file as written, the bulk LINEs are the segments of
-    :func:`_crease_segments` in order (each crease's as many as
+    :func:`crease_segments` in order (each crease's as many as
     :func:`_cut_counts` says) but the first, which ezdxf read.
     """
     hint = np.full(read + bulk, -1)
@@ -859,14 +905,14 @@ def _runs(seg, owner, creases):
     return index[order], crease[order], t[order]
 
 
-def _crease_check(seg_layer, owner, runs, creases, layers, lengths, options, atol):
+def _crease_check(fmt, seg_layer, owner, runs, creases, layers, lengths, options, atol):
     """Every expected crease present once on its layer with its design length; no stray segment.
 
     A line crease must be one segment of its length; a perforated one cuts
     that span its length less the two vertex margins, bridges of
     ``bridge_mm`` and at least the margin clear of each vertex.
     """
-    name = "DXF creases on their layer with the design length (max error, mm)"
+    name = f"{fmt} creases on their layer with the design length (max error, mm)"
     if len(creases) == 0:
         return Check(name, True, 0.0, atol)
     stray = int(np.sum(owner < 0))

@@ -21,7 +21,7 @@ so a job that writes no solid never imports trimesh or manifold3d.
 Examples
 --------
 >>> list(FORMATS)
-['dxf', 'fold', 'preview', 'stl']
+['dxf', 'svg', 'fold', 'preview', 'stl']
 >>> FORMATS["dxf"].owns("crease_pattern_2.dxf"), FORMATS["stl"].owns("model.3mf")
 (True, True)
 >>> is_output_name("../model.stl")
@@ -119,6 +119,8 @@ def _solid_wanted(job):
 FORMATS = {f.name: f for f in (
     Format("dxf", "cko.fabrication.exchange.dxf", r"crease_pattern(_[1-9][0-9]{0,5})?\.dxf",
            "laser-cutter crease pattern, one file per sheet, mm"),
+    Format("svg", "cko.fabrication.exchange.svg", r"crease_pattern(_[1-9][0-9]{0,5})?\.svg",
+           "SVG crease pattern for SVG-driven cutters, one file per sheet, true size in mm"),
     Format("fold", "cko.fabrication.exchange.fold", r"pattern\.fold",
            "FOLD 1.2 crease pattern and folded form, mm"),
     Format("preview", "cko.fabrication.exchange.previews", r"pattern\.svg|model\.svg",
