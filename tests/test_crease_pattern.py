@@ -213,9 +213,9 @@ def test_dxf_verification_catches_wrong_lengths_and_duplicates(paper, tmp_path):
     cp = crease_pattern(t, scale_mm=scale)
     path = tmp_path / "cp.dxf"
     write_dxf(cp, path)
-    from cko.fabrication.exchange.dxf import _sheet_content
+    from cko.fabrication.exchange.dxf import sheet_content
 
-    outlines, creases, layers, lengths, _ = _sheet_content(cp, 0, DxfOptions())
+    outlines, creases, layers, lengths, _ = sheet_content(cp, 0, DxfOptions())
     ok = verify_dxf(path, outlines=outlines, creases=creases, layers=layers, lengths=lengths, sheet_mm=cp.sheet_mm)
     assert all(c.passed for c in ok)
     bad = verify_dxf(path, outlines=outlines, creases=creases, layers=layers, lengths=lengths + 1e-5,
