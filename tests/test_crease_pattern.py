@@ -446,7 +446,12 @@ def test_every_label_reads_upright_in_the_pattern_the_dxf_and_the_preview(paper,
     # each tab's code still runs along its tab's base (turned by 180 at most): the line is kept
     for p in cp.pieces:
         for tab in p.tabs:
-            lb = next(lb for lb in p.labels if lb.text == tab.code and np.allclose(lb.xy, tab.polygon.mean(axis=0)))
+            inside = [lb for lb in p.labels if lb.text == tab.code and shapely.Polygon(tab.polygon).contains(
+                shapely.Point(lb.xy))]
+            if not inside:                                       # left out, with a note (no room)
+                assert any("left out" in note and tab.code in note for note in cp.notes)
+                continue
+            lb, = inside
             a, b = tab.polygon[:2]
             base = np.degrees(np.arctan2(b[1] - a[1], b[0] - a[0]))
             assert abs(((lb.angle - base) + 90.0) % 180.0 - 90.0) < 1e-9

@@ -31,6 +31,7 @@ from ..errors import FabricationError
 from ..inputs import MAX_LENGTH_MM, Bound, positive_number, shorten
 from ..design.mesh import EDGE_KINDS, LazyGeometry, assignment_from_fold_angle, grid_topology
 from ..model.unit import flat_cell
+from .labels import Label, label_problems, place_labels
 
 __all__ = ["Tab", "Label", "Piece", "CreasePattern", "crease_pattern", "is_one_sheet", "A3_MM", "MIN_FEATURE_MM",
            "MIN_FEATURE", "smallest_feature", "scale_range"]
@@ -131,16 +132,6 @@ class Tab:
     edge: int
     code: str
     partner: str
-
-
-@dataclass(frozen=True)
-class Label:
-    """Text for the NOTES layer: ``text`` at ``xy`` (mm), ``height`` mm, ``angle`` degrees."""
-
-    text: str
-    xy: np.ndarray
-    height: float
-    angle: float = 0.0
 
 
 @dataclass
@@ -381,7 +372,7 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
     if W <= 2 * margin or H <= 2 * margin:
         raise _sheet_too_small(t, angles, one, smallest, tab, W, H, margin)
     pieces, turns, notes, closure = _pieces(t, scale, tab, angles, one)
-    _add_labels(t, pieces, tab)
+    notes = list(notes) + _add_labels(pieces)
     placed = [_orient(p, W - 2 * margin, H - 2 * margin) for p in pieces]
     unfit = [(p, w, h) for p, (fits, _, _, w, h) in zip(pieces, placed) if not fits]
     if unfit:
@@ -613,23 +604,18 @@ def _add_join_tabs(t, pieces, tab_mm, one):
                 p.tabs.append(Tab(poly, int(e), f"J{ring}.{k + 1}", other))
 
 
-def _add_labels(t, pieces, tab_mm):
-    """Piece names, tab codes and the same codes on the edges the tabs glue onto (NOTES layer)."""
-    h = max(min(0.5 * tab_mm, 3.0), 0.5)
+def _add_labels(pieces):
+    """Piece names, tab codes and the same codes on the edges the tabs glue onto (NOTES layer), placed clear of
+    creases and of each other (:func:`~cko.fabrication.labels.place_labels`); returns the notes."""
     def edge_key(p, e):
         return frozenset(int(v) for v in p.vertex_id[p.edges[e]])
 
     join_codes = {edge_key(p, tb.edge): tb.code for p in pieces for tb in p.tabs if tb.code.startswith("J")}
-    for p in pieces:
-        centres = p.vertices[p.faces].mean(axis=1)
-        mid = centres[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))]   # inside the piece
-        p.labels.append(Label(p.name, mid, h))
-        for tab in p.tabs:
-            p.labels.append(Label(tab.code, tab.polygon.mean(axis=0), 0.6 * h,
-                                  _edge_angle(*tab.polygon[:2])))
+
+    def edge_codes(p):
         own = {tb.edge for tb in p.tabs}
         W = p.columns[1] - p.columns[0]
-        centre = p.vertices[p.faces].mean(axis=(0, 1))
+        out = []
         for e in np.flatnonzero(p.boundary):
             if e in own:
                 continue
@@ -638,29 +624,16 @@ def _add_labels(t, pieces, tab_mm):
             else:
                 code = p.left_code if p.edges[e, 0] % (W + 1) == 0 else None
             if code:
-                a, b = p.vertices[p.edges[e]]
-                p.labels.append(Label(code, _inward(p, e, centre, 1.5 * h), 0.6 * h, _edge_angle(a, b)))
+                out.append((int(e), code))
+        return out
 
-
-def _edge_angle(a, b):
-    """The direction of the edge ``a -> b`` as an upright text angle, degrees (:func:`_upright`)."""
-    return _upright(np.degrees(np.arctan2(b[1] - a[1], b[0] - a[0])))
+    return place_labels(pieces, edge_codes, _upright)
 
 
 def _upright(angle):
     """``angle`` (degrees) turned by a multiple of 180 into ``(-90, 90]``: the text runs along the same line
     and reads from left to right (or upwards), never upside down; labels are centred, so they stay put."""
     return float(-((90.0 - float(angle)) % 180.0 - 90.0)) + 0.0          # + 0.0: no -0.0
-
-
-def _inward(p, e, centre, dist):
-    """The point ``dist`` mm from the middle of edge ``e`` towards ``centre`` (the piece's centre of faces)."""
-    a, b = p.vertices[p.edges[e]]
-    u = (b - a) / np.linalg.norm(b - a)
-    nrm = np.array([-u[1], u[0]])
-    if np.dot(centre - a, nrm) < 0:
-        nrm = -nrm
-    return 0.5 * (a + b) + dist * nrm
 
 
 # --------------------------------------------------------------------- nesting
@@ -740,4 +713,7 @@ def _pattern_checks(t, pieces, closure, one):
     for outlines in by_sheet.values():
         overlap += int(len(outlines) > 1 and _overlaps(outlines))
     checks.append(Check("flat pieces free of overlaps (pieces or sheets overlapping)", overlap == 0, overlap, 0))
+    unreadable = label_problems(pieces)
+    checks.append(Check("labels clear of creases, cuts and each other (labels crossing, outside or too close)",
+                        unreadable == 0, unreadable, 0))
     return checks
