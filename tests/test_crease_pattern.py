@@ -468,3 +468,19 @@ def test_every_label_reads_upright_in_the_pattern_the_dxf_and_the_preview(paper,
     turns = [float(m.group(1)) for e in svg.iter() if e.tag.endswith("}text")
              for m in [re.match(r"rotate\(([-0-9.e]+) ", e.get("transform") or "rotate(0 ")] if m]
     assert turns and all(-90.0 <= r < 90.0 for r in turns)          # SVG turns clockwise: -angle
+
+
+@pytest.mark.parametrize("name", sorted(PAPER_DESIGNS))
+def test_the_advised_scale_fits_on_the_final_layout(paper, name):
+    """A refusal's "use a scale of at most S" must work as given, and so must any smaller 4-digit scale
+    near it, with the tabs of every size and every sheet (the advice is found on the real layout)."""
+    t, _ = paper[name]
+    for sheet, tab in (((210.0, 297.0), 5.0), ((420.0, 297.0), 8.0), ((200.0, 150.0), 3.0)):
+        with pytest.raises(FabricationError, match=r"at most ([0-9.]+) mm per unit") as exc:
+            crease_pattern(t, scale_mm=400.0, sheet_mm=sheet, tab_mm=tab)
+        advice = float(re.search(r"at most ([0-9.]+) mm per unit", str(exc.value)).group(1))
+        for s in (advice, float(f"{0.99 * advice:.4g}"), float(f"{0.9 * advice:.3g}")):
+            cp = crease_pattern(t, scale_mm=s, sheet_mm=sheet, tab_mm=tab)
+            assert all(c.passed for c in cp.checks), (s, [c.name for c in cp.checks if not c.passed])
+        with pytest.raises(FabricationError):                 # and it is the largest (4 digits) that fits
+            crease_pattern(t, scale_mm=float(f"{advice * 1.01:.4g}"), sheet_mm=sheet, tab_mm=tab)
