@@ -484,3 +484,27 @@ def test_the_advised_scale_fits_on_the_final_layout(paper, name):
             assert all(c.passed for c in cp.checks), (s, [c.name for c in cp.checks if not c.passed])
         with pytest.raises(FabricationError):                 # and it is the largest (4 digits) that fits
             crease_pattern(t, scale_mm=float(f"{advice * 1.01:.4g}"), sheet_mm=sheet, tab_mm=tab)
+
+
+def test_a_note_names_glue_tabs_too_narrow_to_glue(paper):
+    from cko.fabrication.crease_pattern import MIN_GLUE_TAB_MM
+
+    t, scale = paper["fig12b"]                                       # inner rings: short edges, narrow tabs
+    widths = {}
+    for s in (scale, 0.6 * scale):
+        cp = crease_pattern(t, scale_mm=s, sheet_mm=(1000.0, 1000.0))
+        # each tab's reach from its base, measured here from its corners: the far edge's distance to the base
+        w = []
+        for p in cp.pieces:
+            for tb in p.tabs:
+                a, b = tb.polygon[:2]
+                u = (b - a) / np.linalg.norm(b - a)
+                w.append(max(abs(float(u[0] * (c - a)[1] - u[1] * (c - a)[0])) for c in tb.polygon[2:]))
+        widths[s] = w
+        notes = [n for n in cp.notes if "glue tab" in n]
+        narrow = [x for x in w if x < MIN_GLUE_TAB_MM]
+        assert bool(notes) == bool(narrow)
+        if narrow:
+            assert notes[0].startswith(f"{len(narrow)} glue tab(s) narrower than {MIN_GLUE_TAB_MM:g} mm")
+            assert f"down to {min(narrow):.2g} mm" in notes[0]
+    assert min(widths[0.6 * scale]) < MIN_GLUE_TAB_MM <= min(widths[scale])       # both cases are exercised

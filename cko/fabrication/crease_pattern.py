@@ -118,6 +118,10 @@ def _check_scale(t, scale):
 
 RING, MOUNTAIN, VALLEY = range(3)
 
+#: Narrowest glue tab that is easy to glue, mm (a note names narrower ones; tabs on short edges are at most
+#: 0.45 of the edge).
+MIN_GLUE_TAB_MM = 3.0
+
 
 @dataclass(frozen=True)
 class Tab:
@@ -372,7 +376,7 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
     if W <= 2 * margin or H <= 2 * margin:
         raise _sheet_too_small(t, angles, one, smallest, tab, W, H, margin)
     pieces, turns, notes, closure = _pieces(t, scale, tab, angles, one)
-    notes = list(notes) + _add_labels(pieces)
+    notes = list(notes) + _narrow_tabs(pieces) + _add_labels(pieces)
     placed = [_orient(p, W - 2 * margin, H - 2 * margin) for p in pieces]
     unfit = [(p, w, h) for p, (fits, _, _, w, h) in zip(pieces, placed) if not fits]
     if unfit:
@@ -602,6 +606,25 @@ def _add_join_tabs(t, pieces, tab_mm, one):
                 k = int(p.vertex_id[p.edges[e, 0]] % t.n)
                 other = f"layer {i + 1 if on_upper else i + 2}"
                 p.tabs.append(Tab(poly, int(e), f"J{ring}.{k + 1}", other))
+
+
+def _tab_width(tab):
+    """How far a tab reaches from its base (its first two corners), mm."""
+    p, q = tab.polygon[0], tab.polygon[1]
+    u = (q - p) / np.linalg.norm(q - p)
+    return float(np.max(np.abs((tab.polygon[2:] - p) @ np.array([-u[1], u[0]]))))
+
+
+def _narrow_tabs(pieces):
+    """A note when glue tabs are narrower than :data:`MIN_GLUE_TAB_MM` (on short edges a tab is at most
+    0.45 of its edge): too little paper to glue."""
+    narrow = [(p.name, tb.code, _tab_width(tb)) for p in pieces for tb in p.tabs if _tab_width(tb) < MIN_GLUE_TAB_MM]
+    if not narrow:
+        return []
+    worst = min(w for _, _, w in narrow)
+    return [f"{len(narrow)} glue tab(s) narrower than {MIN_GLUE_TAB_MM:g} mm (down to {worst:.2g} mm, e.g. "
+            f"{narrow[0][1]} on {narrow[0][0]}), too little paper to glue well: a larger scale widens them, or "
+            "tape those joins"]
 
 
 def _add_labels(pieces):
