@@ -37,16 +37,17 @@ def test_developable_design_gets_pattern_files_and_no_solid(tmp_path):
     d = designed(tmp_path, "fig10a")
     r = run("fabricate", d)
     assert r.returncode == 0, r.stderr
-    assert listing(d) == ["crease_pattern.dxf", "crease_pattern.svg", "design.json", "fabrication.json", "model.svg",
-                          "pattern.fold", "pattern.svg"]                        # fabrication.json: the record
+    assert listing(d) == ["crease_pattern.dxf", "crease_pattern.svg", "design.json", "fabrication.json",
+                          "fig10a.fold", "model.svg", "pattern.fold", "pattern.svg"]    # fabrication.json: the record
     assert "fabrication checks passed (scale 5 mm per unit)" in r.stdout
     assert "cko fabricate: DXF" in r.stderr                         # progress on stderr
     design = json.loads((d / "design.json").read_text())
     fab = [c for c in design["checks"] if c.get("stage") == "fabrication"]
     assert fab and all(c["passed"] for c in fab)
     assert any("FOLD frames isometric" in c["name"] for c in fab)
-    assert design["fabrication"]["files"] == ["crease_pattern.dxf", "crease_pattern.svg", "pattern.fold", "pattern.svg",
-                                             "model.svg"]
+    assert design["fabrication"]["files"] == ["crease_pattern.dxf", "crease_pattern.svg", "pattern.fold", "fig10a.fold",
+                                             "pattern.svg", "model.svg"]
+    assert (d / "fig10a.fold").read_bytes() == (d / "pattern.fold").read_bytes()     # Origami Simulator's name
     assert json.loads((d / "fabrication.json").read_text())["files"] == design["fabrication"]["files"]
     assert design["fabrication"]["options"]["solid"] == "none"
     # a second run replaces, not duplicates, the fabrication checks

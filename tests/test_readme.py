@@ -42,8 +42,8 @@ def test_fabrication_example_runs(tmp_path):
     r = subprocess.run(cmd, shell=True, cwd=root, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     files = sorted(p.name for p in (tmp_path / "fig8a").iterdir())
-    assert files == ["crease_pattern.dxf", "crease_pattern.svg", "design.json", "fabrication.json", "model.3mf",
-                     "model.stl", "model.svg", "pattern.fold", "pattern.svg"]
+    assert files == ["crease_pattern.dxf", "crease_pattern.svg", "design.json", "fabrication.json",
+                     "fig8a-hyperboloid.fold", "model.3mf", "model.stl", "model.svg", "pattern.fold", "pattern.svg"]
 
 
 def test_every_readme_command_is_run_by_a_test_or_ci():

@@ -31,7 +31,7 @@ from untrusted import (EXIT_CHECK_FAILED, EXIT_INVALID, MEMORY_LIMIT_MB, TEMPORA
 #: Design A: non-developable, so fabricate makes model.stl/model.3mf by default.
 SPEC_A = {"name": "small", "kind": "energy", "n": 6, "fabrication": {"scale_mm": 40.0},
           "targets": [{"h1": 0.6, "h2": 0.2, "barrier": 1e-4}, {"h1": 0.4, "h2": 0.1, "barrier": 1e-4}]}
-#: Design B: folds flat (h2 = 0), no solid; ``--state folded`` fails its crease-pattern check (every crease mountain).
+#: Design B: folds flat (h2 = 0), no solid.
 SPEC_B = {"name": "flat", "kind": "energy", "n": 6, "fabrication": {"scale_mm": 40.0, "solid": "none"},
           "targets": [{"h1": 0.6, "h2": 0.0, "barrier": 1e-4}, {"h1": 0.4, "h2": 0.0, "barrier": 5e-4}]}
 
@@ -89,7 +89,9 @@ def assert_files_unchanged(before, root):
 
 
 def _outputs(d):
-    return sorted(x for x in os.listdir(d) if is_output_name(x))
+    """The outputs of cko fabricate in ``d``: the formats' names and the design's own ``<design>.fold``."""
+    design = _read(os.path.join(d, "design.json")).get("name", "design")        # fabricate's default name
+    return sorted(x for x in os.listdir(d) if is_output_name(x, design))
 
 
 def assert_records_true(d):
@@ -106,9 +108,11 @@ def test_fabricate_removes_only_its_own_earlier_outputs(templates, tree):
     (d / "notes.txt").write_text("the user's")
     (d / "crease_pattern_9.dxf").write_text("the user's, not listed")
     (d / "crease_pattern_3.dxf").write_text("an earlier run's")
+    (d / "thesis.fold").write_text('{"file_title": "the user\'s: a .fold not named after this design"}')
     os.symlink(tree / "victim.txt", d / "crease_pattern_7.dxf")            # listed, but a link cko never makes
     hostile = [str(tree / "victim.txt"), "../victim.txt", "../other/model.stl", "sub/../../victim.txt",
-               "design.json", "notes.txt", LOCK_NAME, ".", "..", "", "crease_pattern_7.dxf", "crease_pattern_3.dxf"]
+               "design.json", "notes.txt", LOCK_NAME, ".", "..", "", "crease_pattern_7.dxf", "crease_pattern_3.dxf",
+               "thesis.fold"]
     design = _read(d / "design.json")
     design["fabrication"] = {"files": hostile}
     _write(d / "design.json", design)
@@ -119,10 +123,12 @@ def test_fabricate_removes_only_its_own_earlier_outputs(templates, tree):
     assert_unchanged(before, tree, inside="d")
     assert (tree / "victim.txt").read_text() == "keep me"
     assert (d / "notes.txt").exists() and (d / "crease_pattern_9.dxf").exists() and (d / "design.json").exists()
+    assert "the user's" in (d / "thesis.fold").read_text()
     assert os.path.islink(d / "crease_pattern_7.dxf")
     assert not (d / "crease_pattern_3.dxf").exists()                        # listed, cko's name, a regular file
     listed = _read(d / "fabrication.json")["files"]
-    assert listed == ["crease_pattern.dxf", "crease_pattern.svg", "pattern.fold", "pattern.svg", "model.svg"]
+    assert listed == ["crease_pattern.dxf", "crease_pattern.svg", "pattern.fold", "small.fold", "pattern.svg",
+                      "model.svg"]
     assert all((d / f).is_file() for f in listed)
     assert_no_partial(d)
 

@@ -236,8 +236,9 @@ class FabricationResult:
         return all(c.passed for c in self.checks)
 
 
-def remove_outputs(directory, names):
-    """Remove the files ``directory/<name>`` of ``names`` that are outputs of ``cko fabricate``; return their names.
+def remove_outputs(directory, names, design=None):
+    """Remove the files ``directory/<name>`` of ``names`` that are outputs of ``cko fabricate`` (of the design
+    named ``design``: its ``<design>.fold`` too); return their names.
 
     Names that are not :func:`is_output_name` (absolute paths, ``../``,
     anything else) are ignored, as are entries that are not regular files
@@ -245,7 +246,7 @@ def remove_outputs(directory, names):
     """
     removed = []
     for name in dict.fromkeys(names):
-        if not is_output_name(name):
+        if not is_output_name(name, design):
             continue
         path = os.path.join(directory, name)
         try:
@@ -311,7 +312,7 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     >>> d = tempfile.mkdtemp()
     >>> r = fabricate_design(cko.solve(spec).tessellation, d, options=FabricationOptions(scale_mm=40.0, solid="none"))
     >>> sorted(os.listdir(d)), r.passed
-    (['crease_pattern.dxf', 'crease_pattern.svg', 'model.svg', 'pattern.fold', 'pattern.svg'], True)
+    (['crease_pattern.dxf', 'crease_pattern.svg', 'design.fold', 'model.svg', 'pattern.fold', 'pattern.svg'], True)
     >>> shutil.rmtree(d)
     """
     say = progress or (lambda msg: None)
@@ -368,7 +369,7 @@ def _write_formats(t, work, settings, say):
             say(f"{fmt.name.upper()} ({fmt.description})")
             written = written + fmt.write(job, work)
             seconds[fmt.name] = time.perf_counter() - clock
-    unexpected = [x for x in map(os.path.basename, written.paths) if not is_output_name(x)]
+    unexpected = [x for x in map(os.path.basename, written.paths) if not is_output_name(x, job.name)]
     if unexpected:                                            # pragma: no cover (a format writing a name not its own)
         raise FabricationError(f"internal: output name(s) {unexpected} are not the names of their formats")
     return written, seconds
@@ -437,7 +438,7 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
     ...     {"name": "one", "kind": "energy", "n": 8, "targets": [{"h1": 0.8, "h2": 0.3, "barrier": 1e-3}]}).to_dict())
     >>> r = fabricate(d, scale_mm=40.0, solid="none")
     >>> r.record["files"], r.record["status"]
-    (['crease_pattern.dxf', 'crease_pattern.svg', 'pattern.fold', 'pattern.svg', 'model.svg'], 'ok')
+    (['crease_pattern.dxf', 'crease_pattern.svg', 'pattern.fold', 'one.fold', 'pattern.svg', 'model.svg'], 'ok')
     >>> shutil.rmtree(d)
     """
     from ..design.record import RECORD_FILE, design_path
@@ -453,7 +454,7 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
                                   developable=bool(design.get("developable", False)), options=options,
                                   progress=progress)
         made = [os.path.basename(p) for p in result.files]
-        remove_outputs(directory, [f for f in previous.get("files", []) if f not in made])
+        remove_outputs(directory, [f for f in previous.get("files", []) if f not in made], design.get("name"))
         result.record = {"name": design.get("name", os.path.basename(os.path.normpath(directory))), "status": Status.OK,
                          "reason": "", "files": made, "notes": result.notes, "checks_failed": [],
                          "options": result.options, "seconds": time.perf_counter() - t0,

@@ -182,7 +182,7 @@ def fabricate_entry(directory, **options):
                 earlier = (read_fabrication_record(directory) or {}).get("files", [])
             except CkoError:
                 earlier = []
-            remove_outputs(directory, earlier)
+            remove_outputs(directory, earlier, name)
         for picture in PREVIEWS:
             if picture not in record["files"]:
                 write_placeholder(os.path.join(directory, picture), f"{name}: no {picture[:-4]} preview",

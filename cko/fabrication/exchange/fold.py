@@ -26,6 +26,7 @@ import numpy as np
 from ... import tolerances as tol
 from ...check import Check
 from ...files import atomic_path
+from ...inputs import is_design_name
 from ...design.mesh import EDGE_KINDS, LazyGeometry
 from .formats import Written
 
@@ -192,9 +193,12 @@ def write_fold(doc, path):
 
 
 def write(job, directory):
-    """The FOLD format's writer (:mod:`~cko.fabrication.exchange.formats`): ``pattern.fold``.
+    """The FOLD format's writer (:mod:`~cko.fabrication.exchange.formats`): ``pattern.fold`` and the same
+    document as ``<design>.fold``.
 
-    The crease pattern and the folded form of ``job.states``, titled with the design's name.
+    The crease pattern and the folded form of ``job.states``, titled with the design's name.  Origami
+    Simulator names a model after its file: ``<design>.fold`` opens as the design (``pattern.fold``, the
+    name every design shares, stays for scripts and links).
 
     Returns
     -------
@@ -202,4 +206,7 @@ def write(job, directory):
     """
     doc = fold_document(job.pattern, job.tessellation, states=job.states, title=f"cko {job.name}",
                         geometry=job.geometry)
-    return write_fold(doc, os.path.join(directory, "pattern.fold"))
+    out = write_fold(doc, os.path.join(directory, "pattern.fold"))
+    if job.name != "pattern" and is_design_name(job.name):     # a plain file name (the schema's): never a path
+        out = out + write_fold(doc, os.path.join(directory, f"{job.name}.fold"))
+    return out

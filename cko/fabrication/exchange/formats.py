@@ -90,13 +90,16 @@ class Written:
 @dataclass(frozen=True)
 class Format:
     """One file format: its ``name``, the ``module`` whose ``write(job, directory)`` writes it, the
-    regular expression of the file ``names`` it writes, a ``description`` and ``wanted(job)``."""
+    regular expression of the file ``names`` it writes, a ``description``, ``wanted(job)`` and
+    ``after_design``: the extension of a file named after the design it also writes (``"fold"``:
+    ``<design>.fold``), or None."""
 
     name: str
     module: str
     names: str
     description: str
     wanted: object = None
+    after_design: str = None
 
     def write(self, job, directory):
         """Write this format's files of ``job`` into ``directory``: :class:`Written`."""
@@ -106,9 +109,14 @@ class Format:
         """Whether ``job`` asks for this format (default: always)."""
         return True if self.wanted is None else bool(self.wanted(job))
 
-    def owns(self, name):
-        """Whether the plain file name ``name`` is one this format writes."""
-        return isinstance(name, str) and re.fullmatch(self.names, name) is not None
+    def owns(self, name, design=None):
+        """Whether the plain file name ``name`` is one this format writes (for the design named ``design``:
+        only that design's own ``<design>.<after_design>``, never another file of that extension)."""
+        if not isinstance(name, str):
+            return False
+        if design is not None and self.after_design and name == f"{design}.{self.after_design}":
+            return True
+        return re.fullmatch(self.names, name) is not None
 
 
 def _solid_wanted(job):
@@ -122,7 +130,7 @@ FORMATS = {f.name: f for f in (
     Format("svg", "cko.fabrication.exchange.svg", r"crease_pattern(_[1-9][0-9]{0,5})?\.svg",
            "SVG crease pattern for SVG-driven cutters, one file per sheet, true size in mm"),
     Format("fold", "cko.fabrication.exchange.fold", r"pattern\.fold",
-           "FOLD 1.2 crease pattern and folded form, mm"),
+           "FOLD 1.2 crease pattern and folded form, mm (pattern.fold and <design>.fold)", after_design="fold"),
     Format("preview", "cko.fabrication.exchange.previews", r"pattern\.svg|model\.svg",
            "SVG previews of the pattern and of the model, mm"),
     Format("stl", "cko.fabrication.exchange.stl", r"model\.stl|model\.3mf",
@@ -130,12 +138,15 @@ FORMATS = {f.name: f for f in (
 )}
 
 
-def is_output_name(name):
-    """Whether ``name`` is a plain file name some format of :data:`FORMATS` writes.
+def is_output_name(name, design=None):
+    """Whether ``name`` is a plain file name some format of :data:`FORMATS` writes (for the design named
+    ``design``, whose ``<design>.fold`` is one).
 
     Examples
     --------
     >>> [is_output_name(x) for x in ("model.stl", "crease_pattern_2.dxf", "../model.stl", "/tmp/pattern.png")]
     [True, True, False, False]
+    >>> is_output_name("vase.fold"), is_output_name("vase.fold", design="vase"), is_output_name("x.fold", "vase")
+    (False, True, False)
     """
-    return any(f.owns(name) for f in FORMATS.values())
+    return any(f.owns(name, design) for f in FORMATS.values())
