@@ -133,6 +133,43 @@ def test_lazy_and_shared_scans_are_the_full_scan():
             np.testing.assert_array_equal(a[i:i + 1], b)
 
 
+@pytest.mark.parametrize("spec", [FIG10B, CONE, {"radius": "3 + z/4", "z": [0, 12]}])
+@pytest.mark.parametrize("by_row", [0, 10 ** 9])
+def test_scans_guided_row_by_row_are_the_full_scan(spec, by_row, monkeypatch):
+    """Each row scanned to twice its own layer below (``H_SCAN_BY_ROW = 0``) or all rows to twice the
+    tallest (never by row), the rest only where that finds no sign change: bit for bit the first roots,
+    overshoots and cells of scanning every column (no guide), with rows whose root lies beyond their guide
+    and rows without any root among them."""
+    _, gen, _ = unit(spec)
+    rng = np.random.default_rng(7)
+    k = 400
+    z0 = rng.uniform(gen.z1, gen.z1 + 0.8 * (gen.z2 - gen.z1), k)
+    S = np.pi + rng.choice([-1, 1], k) * np.exp(rng.uniform(np.log(1e-6), np.log(1.4), k))
+    below = (gen.z2 - z0) * np.exp(rng.uniform(np.log(1e-4), np.log(0.3), k))    # the tallest guides short of the top
+    full = D._first_height(10, gen, z0, S, approx=True)
+    monkeypatch.setattr(D, "H_SCAN_BY_ROW", by_row)
+    guided = D._first_height(10, gen, z0, S, approx=True, previous=below)
+    for a, b in zip(full, guided):
+        np.testing.assert_array_equal(a, b)
+    own = np.minimum(np.ceil(D.H_SCAN * np.sqrt(2 * below / (gen.z2 - z0))) + 1, D.H_SCAN)
+    assert (full[2] + 2 > own).sum() >= 10 and (full[2] < 0).sum() >= 10 and np.isfinite(full[0]).sum() >= 50
+
+
+def test_replayed_halvings_are_successive_halvings():
+    """The bracket left by ``b`` halvings replayed on the judgements of all ``2**b - 1`` inner points is the one
+    halving them one at a time (each midpoint judged when it is reached)."""
+    rng = np.random.default_rng(8)
+    for b in range(1, 9):
+        same = rng.random((6, 2 ** b - 1)) < rng.uniform(0.2, 0.8)
+        a, c = D._replay_halvings(same, b)
+        for r in range(6):
+            lo, hi = 0, 2 ** b
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                lo, hi = (mid, hi) if same[r, mid - 1] else (lo, mid)
+            assert (a[r], c[r]) == (lo, hi)
+
+
 def test_halving_points_are_the_midpoints_of_successive_halvings():
     rng = np.random.default_rng(4)
     lo, hi = rng.uniform(0, 1, 20), rng.uniform(1, 2, 20)

@@ -46,7 +46,7 @@ from .nondevelopable import (_solve_nondevelopable, check_tessellation_layers, l
 
 __all__ = ["angle_sum", "shooting_residual", "solve_developable", "ScanGenerator", "S_SCAN", "H_SCAN",
            "EDGE_BISECTIONS", "EDGE_ROUND_BISECTIONS", "EDGE_MARCHED_ROUNDS", "EDGE_STENCIL",
-           "EDGE_LAYER_ROUND_BISECTIONS", "NEWTON_ITERATIONS"]
+           "EDGE_LAYER_ROUND_BISECTIONS", "NEWTON_ITERATIONS", "H_SCAN_BY_ROW"]
 
 #: Trial angle sums scanned for sign changes of the shooting residual.
 S_SCAN = 256
@@ -68,6 +68,10 @@ EDGE_LAYER_ROUND_BISECTIONS = 8
 H_SCAN = 48
 #: The scanned heights as fractions of the height left, dense near ``h = 0`` where ``S_i`` varies fastest.
 _H_FRACTIONS = np.linspace(0.0, 1.0, H_SCAN + 1)[1:] ** 2
+#: A layer's scan of more angle sums than this (rows x heights, guided by the tallest layer below) is
+#: guided row by row instead, each row to twice its own layer below: the bookkeeping costs about ten
+#: array operations, an angle sum about eighty operations an entry (the first march's wide layers).
+H_SCAN_BY_ROW = 1024
 #: Iterations of the Newton polish, at most, on each generator (the scan's, then the exact one).
 NEWTON_ITERATIONS = 30
 
@@ -97,29 +101,57 @@ class ScanGenerator:
         self.z1, self.z2 = float(z1), float(z2)
         self.radii = np.asarray(R, float)
         self._per_spacing = (self.radii.size - 1) / (self.z2 - self.z1)
-        # the cubic of cell k (nodes k - 1 .. k + 2) in t = (z - z_k) / dz, cells 1 .. N - 3, as powers of t
+        self._last_cell = self.radii.size - 3.0
+        # the cubic of cell k (nodes k - 1 .. k + 2) in t = (z - z_k) / dz, cells 1 .. N - 3, as powers of t:
+        # one array a power (coefficient of t**p of cell k at [p][k]), for one gather each
         r0, r1, r2, r3 = (self.radii[j:self.radii.size - 3 + j] for j in range(4))
-        self._cubics = c = np.empty((4, self.radii.size))
+        c = np.empty((4, self.radii.size))
         c[:, [0, -2, -1]] = np.nan
-        c[0, 1:-2] = r1
-        np.subtract(r2, (2.0 * r0 + 3.0 * r1 + r3) / 6.0, out=c[1, 1:-2])
-        np.subtract((r0 + r2) / 2.0, r1, out=c[2, 1:-2])
-        np.add((r3 - r0) / 6.0, (r1 - r2) / 2.0, out=c[3, 1:-2])
+        c0, c1, c2, c3, work = c[0, 1:-2], c[1, 1:-2], c[2, 1:-2], c[3, 1:-2], np.multiply(r0, 2.0)
+        c0[:] = r1
+        np.multiply(r1, 3.0, out=c1)                     # c1 = r2 - (2 r0 + 3 r1 + r3) / 6, in place
+        c1 += work
+        c1 += r3
+        c1 /= 6.0
+        np.subtract(r2, c1, out=c1)
+        np.add(r0, r2, out=c2)                           # c2 = (r0 + r2) / 2 - r1
+        c2 /= 2.0
+        c2 -= r1
+        np.subtract(r3, r0, out=c3)                      # c3 = (r3 - r0) / 6 + (r1 - r2) / 2
+        c3 /= 6.0
+        np.subtract(r1, r2, out=work)
+        work /= 2.0
+        c3 += work
+        self._cubics = tuple(c)
 
     def radius(self, z):
         """The interpolated ``R(z)`` (length units), elementwise; NaN where ``z`` is NaN."""
-        u = (np.asarray(z, float) - self.z1) * self._per_spacing
-        k = np.fmin(np.fmax(np.floor(u), 1.0), self.radii.size - 3.0)     # NaN -> cell 1, and t NaN
-        t = u - k
+        z = np.asarray(z, float)
+        if z.ndim == 0:
+            return self.radius(z.reshape(1))[0]
+        t = z - self.z1
+        t *= self._per_spacing
+        k = np.floor(t)
+        np.fmax(k, 1.0, out=k)                                            # NaN -> cell 1, and t NaN
+        np.fmin(k, self._last_cell, out=k)
+        t -= k
         i = k.astype(np.intp)
-        c = self._cubics
-        return ((c[3, i] * t + c[2, i]) * t + c[1, i]) * t + c[0, i]
+        c0, c1, c2, c3 = self._cubics
+        r = c3[i]
+        r *= t                                                            # Horner's rule, in place
+        r += c2[i]
+        r *= t
+        r += c1[i]
+        r *= t
+        r += c0[i]
+        return r
 
 
 def _scan_generator(surface, e):
     """The :class:`ScanGenerator` of ``surface``'s samples in the natural length unit ``2**e`` (exact scaling)."""
     R, _ = surface.samples()
-    return ScanGenerator(math.ldexp(surface.z1, -e), math.ldexp(surface.z2, -e), np.ldexp(R, -e))
+    # times the power of two 2**-e: exact (e is bounded by the supported lengths), as np.ldexp, and cheaper
+    return ScanGenerator(math.ldexp(surface.z1, -e), math.ldexp(surface.z2, -e), R * math.ldexp(1.0, -e))
 
 
 def angle_sum(n, surface, z0, R0, h):
@@ -167,24 +199,75 @@ def _flat_angle_sum(n, R0, R1, h):
     """
     sn, cn = math.sin(math.pi / n), math.cos(math.pi / n)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        # each value rounded as its plain expression rounds it (operands at most commuted), in place where the
+        # array has the layers' shape
         RR = R0 * R1
-        x = h * h / ((4.0 * cn) * RR)
+        hh = h * h
+        x = hh / ((4.0 * cn) * RR)
+        if not isinstance(x, np.ndarray):                                 # one layer of scalars
+            return _flat_angle_sum(n, *(np.reshape(v, 1) for v in (R0, R1, h))).reshape(())
         xc = np.minimum(x, cn)                                            # phi1 < 0 (at most ANGLE_ATOL): 0
-        lam = np.sqrt((1.0 - xc) * (1.0 + xc))
-        c = np.sqrt(h * h + (R0 - R1) ** 2 + 2.0 * RR * (1.0 - (xc * cn + lam * sn)))
-        cosb = (R0 * sn - lam * R1) / c
-        sinb = np.sqrt((1.0 - cosb) * (1.0 + cosb))
+        lam = 1.0 - xc
+        lam *= 1.0 + xc
+        np.sqrt(lam, out=lam)
+        dR = R0 - R1
+        dR *= dR
+        c = hh + dR
+        xc *= cn                                                          # 1 - cos(phi1) = 1 - (x cn + lam sn)
+        xc += lam * sn
+        np.subtract(1.0, xc, out=xc)
+        xc *= 2.0 * RR
+        c += xc
+        np.sqrt(c, out=c)
+        cosb = R0 * sn - lam * R1
+        cosb /= c
+        versb = 1.0 - cosb                                                # 1 - cos(beta)
+        sinb = 1.0 + cosb
+        sinb *= versb
+        np.sqrt(sinb, out=sinb)
         b, a = (2.0 * sn) * R0, (2.0 * sn) * R1
-        s2 = 2.0 * b * c * (1.0 - cosb)                                   # 4 b c sin^2(beta / 2)
-        d2 = (b - c) ** 2 + s2                                            # valley crease squared (2.1)
-        area4 = np.sqrt(((a + b) * (a - b + 2.0 * c) - s2) * ((b - a) * (b + a - 2.0 * c) + s2))
-        cos_g = c * c + d2 - a * a
-        ex, ey = c * cosb - b, c * sinb                                   # B2 -> A1
-        ux, uy = cos_g * ex + area4 * ey, cos_g * ey - area4 * ex         # B2 -> A2, times 2 d^2
-        turn_sin, turn_cos = cosb * uy - sinb * ux, cosb * ux + sinb * uy
-        ok = ((x <= math.cos(math.pi / n - tol.ANGLE_ATOL)) & (np.abs(cosb) < 1.0) & (area4 > 0.0) & (uy > 0.0)
-              & (2.0 * d2 * b * sinb > turn_sin))
-        return np.where(ok, np.pi - np.arctan2(turn_sin, turn_cos), np.nan)
+        b2 = 2.0 * b
+        s2 = b2 * c
+        s2 *= versb                                                       # 4 b c sin^2(beta / 2)
+        d2 = b - c
+        d2 *= d2
+        d2 += s2                                                          # valley crease squared (2.1)
+        a_b, a_b_sum, c2 = a - b, a + b, 2.0 * c                           # Heron: b - a = -(a - b), b + a = a + b
+        area4 = a_b + c2
+        area4 *= a_b_sum
+        area4 -= s2
+        heron = a_b_sum - c2
+        heron *= a_b
+        np.subtract(s2, heron, out=heron)
+        area4 *= heron
+        np.sqrt(area4, out=area4)
+        cos_g = c * c
+        cos_g += d2
+        cos_g -= a * a
+        ex = c * cosb
+        ex -= b
+        ey = c * sinb                                                     # B2 -> A1
+        ux = cos_g * ex
+        ux += area4 * ey
+        uy = cos_g * ey
+        uy -= area4 * ex                                                  # B2 -> A2, times 2 d^2
+        turn_sin = cosb * uy
+        turn_sin -= sinb * ux
+        turn_cos = cosb * ux
+        turn_cos += sinb * uy
+        # convex: 0 < beta < pi (sin(beta) > 0: |cos(beta)| < 1), area4 > 0, uy > 0, and the left turn at A1
+        # (2 d2 b sin(beta) > turn_sin); NaN fails every test
+        left = d2 * b2
+        left *= sinb
+        left -= turn_sin
+        np.minimum(left, sinb, out=left)
+        np.minimum(left, area4, out=left)
+        np.minimum(left, uy, out=left)
+        ok = left > 0.0
+        ok &= x <= math.cos(math.pi / n - tol.ANGLE_ATOL)
+        out = np.arctan2(turn_sin, turn_cos)
+        np.subtract(np.pi, out, out=out)
+        return np.where(ok, out, np.nan)
 
 
 def _sign_change(V):
@@ -192,35 +275,84 @@ def _sign_change(V):
     return np.isfinite(V[:, :-1]) & np.isfinite(V[:, 1:]) & (V[:, :-1] * V[:, 1:] <= 0)
 
 
+def _scan_sign_changes(V):
+    """:func:`_sign_change` of scanned values ``V`` (rows x :data:`H_SCAN`), as a mask of the same shape (the
+    last column False).  The angle sums are finite or NaN, so the product of neighbours alone decides."""
+    flat = V.ravel()
+    change = np.zeros(V.shape, bool)
+    np.less_equal(flat[:-1] * flat[1:], 0.0, out=change.reshape(-1)[:-1])
+    change[:, -1] = False                                    # the pairs across the end of a row
+    return change
+
+
+def _first_change(change):
+    """``(j, has, at)`` of a row-major mask ``(k, H_SCAN)``: each row's first True column (0 where none),
+    whether it has one, and its flat index.  ``argmax`` and a gather, not ``any`` (a reduction, several
+    times dearer on the scans' small arrays)."""
+    j = change.argmax(axis=1)
+    at = j + np.arange(0, change.size, H_SCAN)
+    return j, change.reshape(-1)[at], at
+
+
+def _every(mask):
+    """Whether the 1-D boolean ``mask`` is all True: its first False, by ``argmin`` (cheaper than ``all``)."""
+    return mask.size == 0 or bool(mask[mask.argmin()])
+
+
 def _scan_values(n, surface, z0, S, span, first=H_SCAN, kernel=None):
     """``S_i(H) - S`` (rad) at the scanned heights ``H = span * _H_FRACTIONS`` (rows x :data:`H_SCAN`) of the
-    layers from the rings at ``z0`` (``span = z2 - z0 > 0``), its sign changes (:func:`_sign_change`) and the
-    rings' radii ``R(z0)``.  ``kernel``: the angle sum of rings and heights, :func:`_flat_angle_sum` by default.
+    layers from the rings at ``z0`` (``span = z2 - z0 > 0``), its sign changes (:func:`_scan_sign_changes`),
+    the rings' radii ``R(z0)`` and each row's first sign change (:func:`_first_change`).  ``kernel``: the
+    angle sum of rings and heights, :func:`_flat_angle_sum` by default.
 
     Rows that share one bottom ring (the first layer of every trial) share
-    its angle sums: computed once.  Otherwise only the ``first`` columns are
-    computed first, the rest only for the rows without a sign change there:
-    what the first sign change needs.  Entries not computed are NaN.
+    its angle sums: computed once.  Otherwise only the ``first`` columns
+    (one count, or one a row) are computed first, the rest only for the
+    rows without a sign change there: what the first sign change needs.
+    Entries not computed are NaN.
     """
     kernel = kernel or _flat_angle_sum
-    if np.all(z0 == z0[0]):
+    k = z0.size
+    if z0[z0.argmin()] == z0[z0.argmax()]:
         H = span[0] * _H_FRACTIONS
         R = surface.radius(np.concatenate([z0[:1], z0[0] + H]))
         V = kernel(n, np.full(H_SCAN, R[0]), R[1:], H)[None, :] - S[:, None]
-        return V, _sign_change(V), np.full(z0.size, R[0])
-    V = np.full((z0.size, H_SCAN), np.nan)
-    H = span[:, None] * _H_FRACTIONS[:first]
-    R = surface.radius(np.concatenate([z0, (z0[:, None] + H).ravel()]))
-    R0 = R[:z0.size]
-    V[:, :first] = kernel(n, R0[:, None], R[z0.size:].reshape(H.shape), H) - S[:, None]
-    change = _sign_change(V[:, :first])                # the first columns' changes: argmax as on all
-    if first < H_SCAN:
-        rest = np.flatnonzero(~change.any(axis=1))
-        if rest.size:
-            H = span[rest, None] * _H_FRACTIONS[first:]
-            V[rest, first:] = kernel(n, R0[rest, None], surface.radius(z0[rest, None] + H), H) - S[rest, None]
-            change = _sign_change(V)
-    return V, change, R0
+        change = _scan_sign_changes(V)
+        return V, change, np.full(k, R[0]), _first_change(change)
+    V = np.empty((k, H_SCAN))
+    V.fill(np.nan)
+    by_row = np.ndim(first) > 0
+    if by_row:                                        # one count a row: the entries of the rows, flat
+        row, col = _scan_entries(np.zeros(k, np.intp), first)
+        H = span[row] * _H_FRACTIONS[col]
+        R = surface.radius(np.concatenate([z0, z0[row] + H]))
+        R0 = R[:k]
+        V.reshape(-1)[row * H_SCAN + col] = kernel(n, R0[row], R[k:], H) - S[row]
+    else:
+        H = span[:, None] * _H_FRACTIONS[:first]
+        R = surface.radius(np.concatenate([z0, (H + z0[:, None]).ravel()]))
+        R0 = R[:k]
+        sums = kernel(n, R0.repeat(first), R[k:], H.ravel())         # one flat call: the rows' shapes agree
+        np.subtract(sums.reshape(k, first), S[:, None], out=V[:, :first])
+    change = _scan_sign_changes(V)                    # the first columns' changes (the rest NaN): argmax as on all
+    first_change = _first_change(change)
+    short = first < H_SCAN                            # the rows scanned short of the top (one flag, or one a row)
+    rest = (short & ~first_change[1]).nonzero()[0] if by_row or short else ()
+    if len(rest):
+        row, col = _scan_entries(np.broadcast_to(first, (k,))[rest], np.full(rest.size, H_SCAN))
+        row = rest[row]
+        H = span[row] * _H_FRACTIONS[col]
+        V.reshape(-1)[row * H_SCAN + col] = kernel(n, R0[row], surface.radius(z0[row] + H), H) - S[row]
+        change = _scan_sign_changes(V)
+        first_change = _first_change(change)
+    return V, change, R0, first_change
+
+
+def _scan_entries(start, stop):
+    """Row and column indices of the entries ``start[r] <= col < stop[r]`` of every row ``r``, row by row."""
+    counts = stop - start
+    row = np.arange(counts.size).repeat(counts)
+    return row, np.arange(row.size) - (counts.cumsum() - counts - start).repeat(counts)
 
 
 def _first_height(n, surface, z0, S, approx=False, previous=None):
@@ -230,8 +362,10 @@ def _first_height(n, surface, z0, S, approx=False, previous=None):
     fastest); the first sign change is polished by the bracketed solver, or,
     with ``approx=True`` (bracketing scans only), linearly interpolated in its
     cell.  ``previous`` (the height of each row's layer below) only says how
-    far up the scan is likely to go (to twice the tallest, in a first pass):
-    the first sign change is the same.  The angle sums:
+    far up the scan is likely to go (to twice the tallest in a first pass, or
+    each row to twice its own where that scan would exceed
+    :data:`H_SCAN_BY_ROW` angle sums): the first sign change is the same.
+    The angle sums:
     :func:`_flat_angle_sum` for the approximate scans,
     :func:`_layer_angle_sum` for the exact ones.
     Returns ``(h, overshoot, cell)``: ``h`` is NaN where there is no root;
@@ -240,35 +374,48 @@ def _first_height(n, surface, z0, S, approx=False, previous=None):
     ``cell`` the scan cell of the root (-1 where none).
     """
     span = surface.z2 - z0
-    out, over = np.full(S.shape, np.nan), np.full(S.shape, np.nan)
-    cell = np.full(S.shape, -1, np.intp)
-    live = np.flatnonzero(span > 0)                 # no layer where no height is left
-    if live.size < span.size:
+    if not span[span.argmin()] > 0.0:               # no layer where no height is left
+        out, over, cell = np.full(S.shape, np.nan), np.full(S.shape, np.nan), np.full(S.shape, -1, np.intp)
+        live = np.flatnonzero(span > 0)
         if live.size:
             out[live], over[live], cell[live] = _first_height(n, surface, z0[live], S[live], approx,
                                                               None if previous is None else previous[live])
         return out, over, cell
     first = H_SCAN
     if previous is not None:
-        tallest = float(np.max(previous / span))
+        ratio = previous / span
+        tallest = float(ratio[ratio.argmax()])
         if tallest < 0.5:
             first = min(H_SCAN, math.ceil(H_SCAN * math.sqrt(2.0 * tallest)) + 1)
+        if first * z0.size > H_SCAN_BY_ROW:           # each row to twice its own layer below
+            first = np.where(ratio < 0.5, np.minimum(np.ceil(H_SCAN * np.sqrt(2.0 * ratio)) + 1, H_SCAN),
+                             H_SCAN).astype(np.intp)
     kernel = _flat_angle_sum if approx else _layer_angle_sum
-    V, change, R0 = _scan_values(n, surface, z0, S, span, first, kernel)
-    has = change.any(axis=1)
-    if np.any(has):
-        rows = np.flatnonzero(has)
-        j = cell[rows] = np.argmax(change[rows], axis=1)
-        lo, hi = span[rows] * _H_FRACTIONS[j], span[rows] * _H_FRACTIONS[j + 1]
-        if approx:
-            v0, v1 = V[rows, j], V[rows, j + 1]
-            out[rows] = lo + np.where(v0 != v1, v0 / (v0 - v1), 0.5) * (hi - lo)
-        else:
-            f = lambda h, z, R, s: np.where(h > 0, kernel(n, R, surface.radius(z + h), h), np.nan) - s  # noqa: E731
-            out[rows] = bracketed_root(f, lo, hi, args=(z0[rows], R0[rows], S[rows]))
-    if not np.all(has):
-        up = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
-        over[up] = V[up, -1]
+    V, _, R0, (j, has, at) = _scan_values(n, surface, z0, S, span, first, kernel)
+    every = _every(has)
+    rows = slice(None) if every else has.nonzero()[0]
+    if not every:
+        j, at = j[rows], at[rows]
+    lo, hi = span[rows] * _H_FRACTIONS[j], span[rows] * _H_FRACTIONS[j + 1]
+    if approx:
+        v0, v1 = V.reshape(-1)[at], V.reshape(-1)[at + 1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            w = v0 / (v0 - v1)
+        w[v0 == v1] = 0.5                                          # the middle where flat
+        hi -= lo
+        hi *= w
+        h = lo + hi
+    else:
+        f = lambda h, z, R, s: np.where(h > 0, kernel(n, R, surface.radius(z + h), h), np.nan) - s  # noqa: E731
+        h = bracketed_root(f, lo, hi, args=(z0[rows], R0[rows], S[rows])) if j.size else lo
+    over = np.empty(S.shape)
+    over.fill(np.nan)
+    if every:
+        return h, over, j
+    out, cell = np.full(S.shape, np.nan), np.full(S.shape, -1, np.intp)
+    out[rows], cell[rows] = h, j
+    up = ~has & np.all(np.isfinite(V) & (V > 0), axis=1)
+    over[up] = V[up, -1]
     return out, over, cell
 
 
@@ -284,15 +431,19 @@ def _march(n, surface, m, S, approx=False):
     z[:, 0] = surface.z1
     over = np.full(S.size, np.nan)
     cells = np.full((S.size, m - 1), -1, np.intp)
-    rows, below = np.arange(S.size), None
+    rows, z0, s, below = slice(None), z[:, 0], S, None             # rows: every trial, until one stops
     for i in range(m - 1):
-        if rows.size == 0:
+        if z0.size == 0:
             break
-        z0 = z[rows, i]
-        h, over[rows], cells[rows, i] = _first_height(n, surface, z0, S[rows], approx, below)
-        z[rows, i + 1] = z0 + h
+        h, over[rows], cells[rows, i] = _first_height(n, surface, z0, s, approx, below)
+        z0 = z0 + h
+        z[rows, i + 1] = z0
         up = np.isfinite(h)
-        rows, below = rows[up], h[up]
+        if _every(up):
+            below = h
+        else:
+            rows = up.nonzero()[0] if isinstance(rows, slice) else rows[up]
+            z0, s, below = z0[up], s[up], h[up]
     z[:, m] = np.where(np.isfinite(z[:, m - 1]) & (z[:, m - 1] < surface.z2), surface.z2, np.nan)
     return z, over, cells
 
@@ -413,25 +564,29 @@ def _marched_round(n, surface, m, ends, fin_lo, b):
 def _replay_halvings(same, b):
     """Indices ``(a, c)`` into ``2**b + 1`` points (:func:`_halving_points`) of the bracket left by ``b``
     halvings, ``same`` ``(k, 2**b - 1)`` saying at which inner points the end ``a`` stays."""
-    rows = np.arange(same.shape[0])
-    a, c = np.zeros(same.shape[0], np.intp), np.full(same.shape[0], 2 ** b)
-    for _ in range(b):
-        mid = (a + c) // 2
-        keep = same[rows, mid - 1]
-        a, c = np.where(keep, mid, a), np.where(keep, c, mid)
-    return a, c
+    a = []
+    for row in same.tolist():                     # a few brackets: b steps each, in Python
+        i = 0
+        for level in range(b):
+            half = 2 ** (b - 1 - level)           # the bracket [i, i + 2 * half], its midpoint i + half
+            if row[i + half - 1]:
+                i += half
+        a.append(i)
+    a = np.array(a, np.intp)
+    return a, a + 1
 
 
 def _halving_points(lo, hi, b):
     """Every point ``b`` successive halvings of the brackets ``[lo, hi]`` can visit, in order, ends included:
     ``(len(lo), 2**b + 1)``, each the midpoint ``0.5 * (left + right)`` of its two neighbours one level up,
     as a halving computes it."""
-    points = np.stack([lo, hi], axis=1)
-    for _ in range(b):
-        finer = np.empty((points.shape[0], 2 * points.shape[1] - 1))
-        finer[:, ::2] = points
-        finer[:, 1::2] = 0.5 * (points[:, :-1] + points[:, 1:])
-        points = finer
+    points = np.empty((np.size(lo), 2 ** b + 1))
+    points[:, 0], points[:, -1] = lo, hi
+    for level in range(b):
+        step = 2 ** (b - level)                                    # the points one level up, step apart
+        mid = points[:, step // 2::step]
+        np.add(points[:, :-1:step], points[:, step::step], out=mid)
+        mid *= 0.5
     return points
 
 
@@ -594,12 +749,12 @@ def _layer_feasible(n, surface, m, d, zd, S, below):
     last = np.broadcast_to((d == m - 1)[:, None], S.shape).ravel()
     z, s = zd.ravel(), S.ravel()
     out = np.zeros(z.size, bool)
-    top = np.flatnonzero(last & (z < surface.z2))
+    top = (last & (z < surface.z2)).nonzero()[0]
     if top.size:
         R = surface.radius(np.concatenate([z[top], [surface.z2]]))
         out[top] = np.isfinite(_flat_angle_sum(n, R[:-1], R[-1], surface.z2 - z[top]))
-    mid = np.flatnonzero(~last & (z < surface.z2))
-    if mid.size:
+    mid = () if _every(last) else (~last & (z < surface.z2)).nonzero()[0]
+    if len(mid):
         previous = np.broadcast_to(below[:, None], S.shape).ravel()[mid]
         h, over, _ = _first_height(n, surface, z[mid], s[mid], approx=True,
                                    previous=None if np.isnan(previous).any() else previous)
