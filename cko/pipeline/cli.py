@@ -300,8 +300,8 @@ def build_parser():
                         "fabrication and a profile: DIR/REPORT.md + DIR/bench.json")
     bn.add_argument("--out", required=True, help="output directory")
     bn.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (under two minutes)")
-    bn.add_argument("--suites", help="comma-separated subset of: solvers, units, surfaces, fabrication, simulate, "
-                    "conditioning, profile (default: all)")
+    from ..bench.report import SUITES as _SUITES
+    bn.add_argument("--suites", help=f"comma-separated subset of: {', '.join(_SUITES)} (default: all)")
     bn.set_defaults(run=_cmd_bench)
     return p
 
