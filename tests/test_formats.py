@@ -39,8 +39,8 @@ def test_every_format_writes_its_own_names_and_verifies_them(job, name, tmp_path
     assert all(c.passed for c in written.checks)
     names = [os.path.basename(p) for p in written.paths]
     assert sorted(names) == sorted(os.listdir(tmp_path))               # no temporary left, nothing else
-    assert all(fmt.owns(x) for x in names)
-    assert all(not other.owns(x) for other in FORMATS.values() if other is not fmt for x in names)
+    assert all(fmt.owns(x, job.name) for x in names)                   # <design>.fold: the job's design's own
+    assert all(not other.owns(x, job.name) for other in FORMATS.values() if other is not fmt for x in names)
     assert all(os.path.getsize(p) > 0 for p in written.paths)
 
 
