@@ -650,7 +650,7 @@ def _add_labels(pieces):
                 out.append((int(e), code))
         return out
 
-    return place_labels(pieces, edge_codes, _upright)
+    return place_labels(pieces, edge_codes, _face_of, _upright)
 
 
 def _upright(angle):

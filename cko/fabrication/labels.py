@@ -177,7 +177,7 @@ def _padded(polygons):
                     float).reshape(-1, 4, 2)
 
 
-def place_labels(pieces, edge_codes, upright):
+def place_labels(pieces, edge_codes, face_of, upright):
     """Place the labels of ``pieces`` (module docstring), in place (``piece.labels``); return the notes.
 
     Parameters
@@ -187,6 +187,8 @@ def place_labels(pieces, edge_codes, upright):
     edge_codes : callable
         ``edge_codes(piece)``: ``[(edge, code), ...]``, the boundary edges of the piece that a tab glues onto
         and the tab's code.
+    face_of : callable
+        ``face_of(piece, edges)``: the facet of each boundary edge.
     upright : callable
         Degrees to the upright text angle (``(-90, 90]``).
 
@@ -208,7 +210,7 @@ def place_labels(pieces, edge_codes, upright):
         # the codes on the edges tabs glue onto, each in the edge's facet; a second label in one facet is
         # placed clear of the first (labels in different facets are twice the clearance apart)
         codes = edge_codes(p)
-        faces = _faces_of_edges(p)[[e for e, _ in codes]] if codes else np.empty(0, int)
+        faces = face_of(p, np.array([e for e, _ in codes], int)) if codes else np.empty(0, int)
         if codes:
             ends = p.vertices[p.edges[[e for e, _ in codes]]]
             fits = _fit_all([c for _, c in codes], _padded(tri[faces]), ends[:, 0],
@@ -266,22 +268,6 @@ def _name_label(p, tri, held, upright):
             if lb.height == LABEL_HEIGHT_MM:
                 break
     return max(found, key=lambda lb: lb.height) if found else None
-
-
-def _faces_of_edges(p):
-    """The face of each boundary edge of piece ``p`` (index by edge; -1 for an inner edge)."""
-    V = len(p.vertices)
-    f = p.faces
-    corners = np.stack([f, np.roll(f, -1, axis=1)], axis=-1).reshape(-1, 2)
-    keys = np.min(corners, axis=1) * V + np.max(corners, axis=1)
-    e = p.edges
-    ekeys = np.min(e, axis=1) * V + np.max(e, axis=1)
-    out = np.full(len(e), -1)
-    order = np.argsort(keys, kind="stable")
-    at = np.searchsorted(keys[order], ekeys)
-    ok = (at < len(keys)) & (keys[order][np.minimum(at, len(keys) - 1)] == ekeys)
-    out[ok] = order[at[ok]] // 3
-    return out
 
 
 def label_problems(pieces):

@@ -594,8 +594,9 @@ def verify_dxf(path, *, outlines, creases, layers, lengths, sheet_mm, options=Dx
     atol = tol.DXF_LENGTH_ATOL_MM
     msp = doc.modelspace()
     checks = _header_checks(doc, msp, options.colour_map(), bulk)
-    shapes = [shapely.Polygon(np.asarray(e.get_points("xy"))) for e in msp.query("LWPOLYLINE")]
-    not_cut = sum(1 for e in msp.query("LWPOLYLINE") if not e.closed or e.dxf.layer != "CUT")
+    polylines = list(msp.query("LWPOLYLINE"))
+    shapes = [shapely.Polygon(np.asarray(e.get_points("xy"))) for e in polylines]
+    not_cut = sum(1 for e in polylines if not e.closed or e.dxf.layer != "CUT")
     lines = list(msp.query("LINE"))
     seg = np.concatenate([np.array([[(e.dxf.start.x, e.dxf.start.y), (e.dxf.end.x, e.dxf.end.y)] for e in lines],
                                    float).reshape(-1, 2, 2), bulk.segments])
