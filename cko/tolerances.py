@@ -39,7 +39,7 @@ from typing import NamedTuple
 RELATIVE, ABSOLUTE, COUNT = "relative", "absolute", "count"
 
 #: Units of an ``absolute`` tolerance.
-UNITS = ("mm", "design length", "design length, rad", "rad", "deg", "1", "U/(EA c)")
+UNITS = ("mm", "design length", "design length, rad", "rad", "deg", "1", "U/(EA c)", "pt")
 
 
 class Tolerance(NamedTuple):
@@ -125,6 +125,8 @@ TOLERANCES = {
     "DXF_LENGTH_ATOL_MM": Tolerance(1e-6, ABSOLUTE, "mm", "crease lengths re-read from a DXF equal the design's"),
     "DXF_AREA_RTOL": Tolerance(1e-9, RELATIVE, None, "outline areas re-read from a DXF equal the pattern's, of the "
                                "area"),
+    "PRINT_PDF_ATOL_PT": Tolerance(1e-3, ABSOLUTE, "pt", "page sizes, calibration squares and the 1:1 scale "
+                                   "(over a page) re-read from the print-and-fold PDF"),
     "FOLD_ISOMETRY_RTOL": Tolerance(1e-9, RELATIVE, None, "edge lengths of the flat layout and the folded form "
                                     "equal the design's, of the length"),
     "FLAT_CLOSURE_RTOL": Tolerance(1e-9, RELATIVE, None, "the flat layout closes, of the largest edge"),
@@ -146,6 +148,8 @@ TOLERANCES = {
                                    "union, of the volume"),
     "SOLID_VOLUME_BOUND_RTOL": Tolerance(1e-9, RELATIVE, None, "a solid's volume lies within the bounds of its "
                                          "parts' union, of the upper bound"),
+    "NOZZLE_WIDTH_RTOL": Tolerance(1e-9, RELATIVE, None, "a printed feature is at least two nozzle widths across, "
+                                   "of that width"),
     "SOLID_SKIN_CROSSING_RTOL": Tolerance(1e-3, RELATIVE, None, "two skin edges of facet prisms cross, of the "
                                           "prisms' half thickness"),
     "SOLID_RELATIVE_PRECISION": Tolerance(1e-12, RELATIVE, None, "precision of every manifold3d part, of its size"),
@@ -426,6 +430,13 @@ OVERLAP_AREA_RTOL = TOLERANCES["OVERLAP_AREA_RTOL"].value
 #: shoelace sums (~n eps) differs.
 DXF_AREA_RTOL = TOLERANCES["DXF_AREA_RTOL"].value
 
+#: Page sizes, the calibration squares' sides and the drawing's scale (its
+#: error times the page's diagonal) re-read from the print-and-fold PDF, pt:
+#: 1e-3 pt is 0.35 um, a hundredth of a 600 dpi printer's dot, and far above
+#: the writing's rounding (the numbers are written with the shortest digits
+#: that read back as the same double: ~1e-13 pt).
+PRINT_PDF_ATOL_PT = TOLERANCES["PRINT_PDF_ATOL_PT"].value
+
 #: A piece fits the free area of its sheet when it is at most this many
 #: millimetres larger: its outline is rotated and shifted in double
 #: precision (~1e-13 mm for a metre), and a piece that exactly fits stays on
@@ -451,6 +462,11 @@ KERF_ADVICE_RTOL = TOLERANCES["KERF_ADVICE_RTOL"].value
 #: panel's half thickness plus this many millimetres (manifold3d computes in
 #: double precision; 1e-6 mm leaves room for the hull's rounding).
 SOLID_BBOX_ATOL_MM = TOLERANCES["SOLID_BBOX_ATOL_MM"].value
+
+#: A printed feature (a panel's thickness, a web, a bar's diameter) counts as at least two nozzle widths
+#: (``cko.fabrication.solid.options.MIN_FEATURE_NOZZLES``) when it falls short of them by at most this
+#: fraction: a default equal to the limit (a web of 2 x 0.4 mm) must pass despite the rounding of ``2 * 0.4``.
+NOZZLE_WIDTH_RTOL = TOLERANCES["NOZZLE_WIDTH_RTOL"].value
 
 #: A re-read STL or 3MF file's bounding box must equal the solid's to its
 #: float32 rounding (``|x| 2**-23``, added separately) plus this many

@@ -118,7 +118,8 @@ def test_fabrication_records_verified_outputs(quick):
     _, doc, _ = quick
     rs = [r for r in doc["records"] if r["section"] == "fabrication"]
     steps = {r["method"] for r in rs}
-    assert {"crease pattern", "DXF (line creases)", "DXF (perforated creases)", "SVG for cutters (line creases)", "FOLD",
+    assert {"crease pattern", "DXF (line creases)", "DXF (perforated creases)", "SVG for cutters (line creases)",
+            "PDF print-and-fold (A4, every sheet)", "FOLD",
             "total: default cko fabricate"} <= steps and any(s.startswith("solid") for s in steps)
     for r in rs:
         if "checks" in r["extra"]:

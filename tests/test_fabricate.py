@@ -104,6 +104,10 @@ def test_several_sheets_then_one_removes_the_stale_files(tmp_path):
     (["--kerf-mm", "-1"], "'kerf_mm' must be a non-negative"),
     (["--solid", "cube"], "invalid choice: 'cube'"),
     (["--colours", "neon"], "'colours' must be one of"),
+    (["--outputs", "dxf,gcode"], "'outputs': 'gcode' is not an output \\(choose from dxf, svg, pdf"),
+    (["--outputs", ","], "'outputs' is empty"),
+    (["--outputs", "stl", "--solid", "none"], "'outputs' asks for stl but option 'solid' is 'none'"),
+    (["--paper", "A5"], "'paper' must be one of A4, letter"),
 ])
 def test_impossible_requests_exit_2_and_write_nothing(tmp_path, args, needle):
     import re
@@ -116,6 +120,47 @@ def test_impossible_requests_exit_2_and_write_nothing(tmp_path, args, needle):
     assert re.search(needle, r.stderr), r.stderr
     assert "Traceback" not in r.stderr
     assert listing(d) == before and (d / "design.json").read_text() == design
+
+
+@pytest.mark.slow
+def test_outputs_choose_the_files_and_a_solid_needs_no_sheet(tmp_path):
+    d = designed(tmp_path, "fig10a")
+    r = run("fabricate", d, "--scale-mm", "40")                   # the pattern does not fit A3
+    assert r.returncode == 2 and "does not fit a 420 x 297 mm sheet" in r.stderr
+    r = run("fabricate", d, "--scale-mm", "40", "--outputs", "stl,3mf")
+    assert r.returncode == 0, r.stderr
+    assert listing(d) == ["design.json", "fabrication.json", "model.3mf", "model.stl"]
+    record = json.loads((d / "fabrication.json").read_text())
+    assert record["files"] == ["model.stl", "model.3mf"]
+    assert record["options"]["outputs"] == ["stl", "3mf"] and record["options"]["solid"] == "shell"
+    assert "crease pattern" not in record["seconds_by_output"]
+    mesh = trimesh.load(d / "model.stl")
+    assert mesh.is_volume and mesh.euler_number == 0
+    design = json.loads((d / "design.json").read_text())
+    names = [c["name"] for c in design["checks"] if c.get("stage") == "fabrication"]
+    assert sum("closed volume" in n and "re-read" not in n for n in names) == 1     # the solid checked once
+    assert any(n.startswith("STL re-read") for n in names) and any(n.startswith("3MF re-read") for n in names)
+    # at a scale that fits, only the DXF: the solid of the earlier run is removed, nothing else written
+    r = run("fabricate", d, "--outputs", "dxf")
+    assert r.returncode == 0, r.stderr
+    assert listing(d) == ["crease_pattern.dxf", "design.json", "fabrication.json"]
+
+
+def test_outputs_option_parses_names_and_groups():
+    from cko.fabrication.exchange.formats import FORMATS, default_outputs
+
+    assert FabricationOptions().outputs is None
+    assert FabricationOptions(outputs="STL, dxf").outputs == ("dxf", "stl")
+    assert FabricationOptions(outputs=["default", "pdf"]).outputs == tuple(FORMATS)
+    assert FabricationOptions(outputs="all").outputs == tuple(FORMATS)
+    assert "pdf" not in default_outputs() and set(default_outputs()) == set(FORMATS) - {"pdf"}
+    spec = {"fabrication": {"outputs": ["svg", "fold"], "paper": "letter"}}
+    opts = FabricationOptions.from_spec(spec)
+    assert opts.outputs == ("svg", "fold") and opts.paper == "letter"
+    assert opts.flat()["outputs"] == ["svg", "fold"]
+    for bad in (3, ["dxf", 4], "", "dxf,,gcode"):
+        with pytest.raises(FabricationError, match="'outputs'"):
+            FabricationOptions(outputs=bad)
 
 
 @pytest.mark.slow

@@ -28,7 +28,8 @@ def job(tessellation):
     options = FabricationOptions(scale_mm=40.0, solid="truss")
     geometry = LazyGeometry(tessellation)
     cp = crease_pattern(tessellation, scale_mm=40.0, geometry=geometry)
-    return FabricationJob(tessellation, cp, geometry, "one", 40.0, 1, options, "truss", options.solid_options("truss"))
+    return FabricationJob(tessellation, cp, geometry, "one", 40.0, 1, options, "truss", options.solid_options("truss"),
+                          outputs=tuple(FORMATS))
 
 
 @pytest.mark.parametrize("name", list(FORMATS))
@@ -102,4 +103,5 @@ def test_formats_are_imported_only_when_written():
             "print(sorted(m for m in ('ezdxf', 'trimesh', 'manifold3d', 'matplotlib') if m in sys.modules))")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True).stdout.strip() == "[]"
-    assert formats.FORMATS["stl"].is_wanted(type("Job", (), {"solid_options": None})()) is False
+    job = type("Job", (), {"solid_options": None, "outputs": tuple(FORMATS)})()
+    assert formats.FORMATS["stl"].is_wanted(job) is False

@@ -238,11 +238,12 @@ def test_hinged_gap_too_large_is_refused_with_a_gap_that_fits():
         make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="hinged", gap_mm=3.0))
     fits = float(re.search(r"gap_mm <= ([0-9.eE+-]+) fits", str(info.value)).group(1))
     assert 0.4 < fits < 3.0
-    ok = SolidOptions(mode="hinged", gap_mm=0.98 * fits, web_mm=0.3)
+    ok = SolidOptions(mode="hinged", gap_mm=0.98 * fits, web_mm=0.3, nozzle_mm=0.15)
     solid = make_solid(mesh, scale_mm=6.0, options=ok)
     assert solid.genus == 1
     with pytest.raises(FabricationError, match="'gap_mm'"):
-        make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="hinged", gap_mm=1.05 * fits, web_mm=0.3))
+        make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="hinged", gap_mm=1.05 * fits, web_mm=0.3,
+                                                            nozzle_mm=0.15))
 
 
 def test_hinged_refuses_panels_too_thick_for_any_gap_and_webs_as_wide_as_the_gap():
@@ -250,7 +251,7 @@ def test_hinged_refuses_panels_too_thick_for_any_gap_and_webs_as_wide_as_the_gap
     with pytest.raises(FabricationError, match="no gap fits at thickness_mm = 20"):
         make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="hinged", thickness_mm=20.0))
     with pytest.raises(FabricationError, match="'web_mm' must be less than gap_mm"):
-        make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="hinged", gap_mm=0.5, web_mm=0.6))
+        make_solid(mesh, scale_mm=6.0, options=SolidOptions(mode="hinged", gap_mm=0.5, web_mm=0.6, nozzle_mm=0.3))
 
 
 # ---------------------------------------------------------------------------- truss
@@ -294,8 +295,15 @@ def test_truss_bars_of_edges_that_share_no_vertex_must_not_touch():
     mesh = facet_mesh(cko.solve(spec).tessellation)
     with pytest.raises(FabricationError, match=r"'bar_radius_mm' = 0.3 mm .* edges that share no vertex"):
         resolve_options(mesh, scale_mm=10.0, options=SolidOptions(mode="truss", bar_radius_mm=0.3))
-    opt = resolve_options(mesh, scale_mm=10.0, options=SolidOptions(mode="truss"))
+    opt = resolve_options(mesh, scale_mm=10.0, options=SolidOptions(mode="truss", nozzle_mm=0.1))
     assert 0.1 < opt.bar_radius_mm < 0.3 * 0.8 / 2 * 1.6     # the default is clipped by that clearance
+    # with a 0.4 mm nozzle those bars are too thin to print: refused with the scale that allows them
+    with pytest.raises(FabricationError, match=r"thinner than 2 nozzle widths .* use scale_mm >= ") as info:
+        resolve_options(mesh, scale_mm=10.0, options=SolidOptions(mode="truss"))
+    scale = float(re.search(r"scale_mm >= ([0-9.]+)", str(info.value)).group(1))
+    assert resolve_options(mesh, scale_mm=scale, options=SolidOptions(mode="truss")).bar_radius_mm >= 0.4
+    with pytest.raises(FabricationError, match="thinner than 2 nozzle widths"):
+        resolve_options(mesh, scale_mm=0.99 * scale, options=SolidOptions(mode="truss"))
 
 
 def test_folded_flat_state_builds_a_shell_and_refuses_a_truss():
@@ -522,7 +530,7 @@ def test_write_solid_never_leaves_a_bad_file_under_the_final_name(tmp_path, monk
     ({"gap_mm": float("nan")}, "'gap_mm' must be positive, got nan"),
     ({"gap_mm": float("inf")}, "'gap_mm' must be positive, got inf"),
     ({"web_mm": -0.4}, "'web_mm' must be positive"),
-    ({"web_mm": 1.2}, "'web_mm' must be less than thickness_mm = 1.2, got 1.2"),
+    ({"mode": "hinged", "web_mm": 1.2}, "'web_mm' must be less than thickness_mm = 1.2, got 1.2"),
     ({"bar_radius_mm": 0}, "'bar_radius_mm' must be positive, got 0"),
     ({"joint_radius_mm": -2.0}, "'joint_radius_mm' must be positive"),
     ({"bar_radius_mm": 1.0, "joint_radius_mm": 0.5}, "'joint_radius_mm' must be at least bar_radius_mm = 1"),
@@ -537,7 +545,8 @@ def test_options_are_validated(kwargs, message):
 
 def test_defaults_are_the_conventions_starting_points():
     o = SolidOptions()
-    assert (o.mode, o.thickness_mm, o.gap_mm, o.web_mm, o.segments) == ("shell", 1.2, 0.8, 0.4, 16)
+    assert (o.mode, o.thickness_mm, o.gap_mm, o.web_mm, o.segments, o.nozzle_mm) == ("shell", 1.2, 1.2, 0.8, 16, 0.4)
+    assert SolidOptions(nozzle_mm=0.25).web_mm == 0.5 and SolidOptions(nozzle_mm=0.25).gap_mm == 0.75
     assert o.bar_radius_mm is None and o.joint_radius_mm is None
 
 
@@ -609,3 +618,58 @@ def test_the_3mf_object_is_named_after_the_design(tmp_path):
     with zipfile.ZipFile(tmp_path / "fab" / "model.3mf") as z:
         root = ElementTree.fromstring(z.read("3D/3dmodel.model"))
     assert [e.get("name") for e in root.iter() if e.tag.endswith("}object")] == ["bilayer"]
+
+
+# ---------------------------------------------------------------------------- printable: a flat foot, nozzle widths
+def _section_area(tm, z):
+    """Area of the cross-section of the trimesh ``tm`` at height ``z``, mm^2 (trimesh and shapely, not manifold3d)."""
+    import functools
+
+    import shapely
+
+    section = tm.section(plane_origin=[0.0, 0.0, z], plane_normal=[0.0, 0.0, 1.0])
+    loops = [shapely.Polygon(np.asarray(loop)[:, :2]) for loop in section.discrete]
+    return float(functools.reduce(shapely.symmetric_difference, loops).area)   # even-odd: holes are holes
+
+
+@pytest.mark.parametrize("name", ["fig8a-hyperboloid", "energy-bilayer"])
+def test_a_truss_stands_on_a_flat_foot_that_holds_the_first_layer(name):
+    from cko.fabrication.solid.options import FIRST_LAYER_MIN_AREA_MM2, FIRST_LAYER_MM
+    from cko.fabrication.solid.truss import _truss_manifold
+    from cko.fabrication.solid.verify import first_layer_contact
+
+    solid, scale = solid_of(name, "truss")
+    mesh = mesh_of(name)
+    V = mesh.vertices * scale
+    lo, hi = solid.mesh.bounds
+    assert lo[2] == pytest.approx(V[:, 2].min(), abs=1e-9) and hi[2] == pytest.approx(V[:, 2].max(), abs=1e-9)
+    # the bottom ring's bars cut along their axes: a strip 2 sqrt(rb^2 - z^2) wide under every bottom-ring bar
+    rb, z = solid.options.bar_radius_mm, FIRST_LAYER_MM / 2
+    ring = np.flatnonzero(np.abs(V[:, 2] - V[:, 2].min()) < 1e-9)
+    E = mesh.edges[np.isin(mesh.edges, ring).all(axis=1)]
+    strips = float(np.sum(np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1))) * 2 * np.sqrt(rb ** 2 - z ** 2)
+    area = _section_area(solid.mesh, lo[2] + z)
+    assert area >= 0.9 * strips                                   # the joints and crease bars add, overlaps take
+    contact = first_layer_contact(solid.manifold, solid.options.nozzle_mm)
+    assert FIRST_LAYER_MIN_AREA_MM2 <= contact <= area * (1 + 1e-6)
+    check = [c for c in solid.checks if c.name.startswith("first layer")]
+    assert len(check) == 1 and check[0].passed and check[0].value == pytest.approx(contact)
+    # the truss as it was, standing on its joints' spheres, fails that check
+    uncut = _truss_manifold(V, mesh.edges, rb, solid.options.joint_radius_mm, solid.options.segments)
+    assert first_layer_contact(uncut, solid.options.nozzle_mm) < FIRST_LAYER_MIN_AREA_MM2
+
+
+def test_printed_features_are_at_least_two_nozzle_widths():
+    mesh = mesh_of("fig8a-hyperboloid")
+    with pytest.raises(FabricationError, match=r"'thickness_mm' = 0.6 mm is thinner than 2 nozzle widths "
+                                               r"\(0.8 mm at nozzle_mm = 0.4\).*use thickness_mm >= 0.8"):
+        resolve_options(mesh, scale_mm=6.0, options=SolidOptions(thickness_mm=0.6))
+    resolve_options(mesh, scale_mm=6.0, options=SolidOptions(thickness_mm=0.6, nozzle_mm=0.3))
+    with pytest.raises(FabricationError, match=r"'web_mm' = 0.4 mm is thinner than 2 nozzle widths"):
+        resolve_options(mesh, scale_mm=24.0, options=SolidOptions(mode="hinged", web_mm=0.4))
+    with pytest.raises(FabricationError, match=r"'bar_radius_mm' = 0.3 mm makes bars thinner than 2 nozzle "
+                                               r"widths \(0.8 mm across.*use bar_radius_mm >= 0.4"):
+        resolve_options(mesh, scale_mm=6.0, options=SolidOptions(mode="truss", bar_radius_mm=0.3))
+    for bad in (0, -0.4, "0.4", float("nan")):
+        with pytest.raises(FabricationError, match="'nozzle_mm'"):
+            SolidOptions(nozzle_mm=bad)

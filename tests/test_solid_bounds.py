@@ -45,7 +45,9 @@ def mesh_of(name, states=1):
 
 
 def options(mode, t):
-    return SolidOptions(mode=mode, thickness_mm=t, web_mm=min(0.4, t / 2))
+    # the geometric limits, whatever the printer: a fine nozzle (resin), so that no thickness is refused as
+    # thinner than two nozzle widths; the gap and web of the FDM defaults before nozzle_mm
+    return SolidOptions(mode=mode, thickness_mm=t, gap_mm=0.8, web_mm=min(0.4, t / 2), nozzle_mm=0.01)
 
 
 def refusal(mesh, scale, mode, t):

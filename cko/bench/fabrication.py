@@ -23,6 +23,7 @@ from ..fabrication.exchange.dxf import DxfOptions, write_dxf
 from ..errors import FabricationError
 from ..fabrication.fabricate import FabricationOptions, fabricate_design
 from ..fabrication.exchange.fold import fold_document, write_fold
+from ..fabrication.exchange.pdf import write_print_pdf
 from ..fabrication.exchange.svg import write_cutter_svg
 from ..design.mesh import facet_mesh
 from .plots import loglog_plot
@@ -94,6 +95,8 @@ def _size(m, n, developable, repeat, out):
             lambda r: r)
     add("SVG for cutters (line creases)", lambda: [c for s in range(cp.sheets) for c in write_cutter_svg(
         cp, os.path.join(out, f"s{s}.svg"), sheet=s).checks], lambda r: r)
+    add("PDF print-and-fold (A4, every sheet)", lambda: write_print_pdf(cp, os.path.join(out, "p.pdf")).checks,
+        lambda r: r)
     add("FOLD", lambda: write_fold(fold_document(cp, t), os.path.join(out, "p.fold")).checks, lambda r: r)
     add("previews (pattern.svg, model.svg)", lambda: write_previews(cp, t, out, scale_mm=scale).checks,
         lambda r: r)

@@ -117,6 +117,7 @@ SECTIONS = [
     ("FOLD", "FOLD (document, write, re-read)", "pattern.fold"),
     ("PREVIEW", "previews: read-back, other", "pattern.svg + model.svg"),
     ("STL", "solid: other (volume bound, trimesh)", "model.stl + model.3mf"),
+    ("3MF", "solid: other (volume bound, trimesh)", "model.stl + model.3mf"),     # the STL's solid, shared
 ]
 
 #: Stage order of the report (pipeline order).

@@ -97,15 +97,16 @@ def scale_range(t):
     return MIN_FEATURE_MM / feature, MAX_LENGTH_MM / longest
 
 
-def _check_scale(t, scale):
-    """Refuse a scale at which the pattern cannot be cut; returns the smallest scale that can."""
+def check_scale(t, scale, *, cut=True):
+    """Refuse a scale at which the pattern cannot be cut (``cut=False``: only one too large for any output,
+    creases longer than ``MAX_LENGTH_MM``); returns the smallest scale that can be cut."""
     feature, longest = smallest_feature(t)
     lo, hi = scale_range(t)
-    if lo > hi:
+    if cut and lo > hi:
         raise FabricationError(f"this design cannot be cut at any scale: its smallest feature (shortest crease or "
                                f"narrowest facet) is {feature / longest:.3g} of its longest crease, and creases must "
                                f"be at least {MIN_FEATURE_MM:g} mm and at most {MAX_LENGTH_MM:g} mm long")
-    if scale < lo * (1 - tol.SCALE_RANGE_RTOL):
+    if cut and scale < lo * (1 - tol.SCALE_RANGE_RTOL):
         raise FabricationError(f"fabrication option 'scale_mm' = {scale:g} is too small: the pattern's smallest "
                                f"feature (shortest crease or narrowest facet) would be {scale * feature:.4g} mm, "
                                f"less than the {MIN_FEATURE_MM:g} mm a laser can cut and paper can fold; use a scale "
@@ -370,7 +371,7 @@ def crease_pattern(t, *, scale_mm, states=1, tab_mm=5.0, sheet_mm=A3_MM, margin_
         the real layout, or the smallest sheet that fits at any scale).
     """
     scale, tab, (W, H), margin, spacing = _options(scale_mm, tab_mm, sheet_mm, margin_mm, spacing_mm)
-    smallest = _check_scale(t, scale)
+    smallest = check_scale(t, scale)
     one = is_one_sheet(t)
     angles = (LazyGeometry(t) if geometry is None else geometry).fold_angles(states)
     if W <= 2 * margin or H <= 2 * margin:

@@ -18,14 +18,27 @@ formats the job wants.  Files written into the design's directory:
 
 ``crease_pattern.dxf`` (or ``crease_pattern_<k>.dxf``, one per sheet)
     Laser-cutter DXF, mm (format ``dxf``, :mod:`cko.fabrication.exchange.dxf`).
-``pattern.fold``
+``crease_pattern.svg`` (or ``crease_pattern_<k>.svg``)
+    The same for SVG-driven cutters, true size (format ``svg``, :mod:`cko.fabrication.exchange.svg`).
+``crease_pattern.pdf``
+    Print-and-fold PDF, 1:1 on A4 or Letter pages (format ``pdf``, :mod:`cko.fabrication.exchange.pdf`):
+    only when asked for (``outputs``).
+``pattern.fold``, ``<design>.fold``
     FOLD 1.2 crease pattern + folded form (format ``fold``, :mod:`cko.fabrication.exchange.fold`).
 ``pattern.svg``, ``model.svg``
     SVG previews (format ``preview``, :mod:`cko.fabrication.exchange.previews`, drawn by :mod:`cko.fabrication.preview`).
-``model.stl`` (and ``model.3mf``)
-    3D-printable solid, mm (format ``stl``, :mod:`cko.fabrication.exchange.stl`, built by
+``model.stl``, ``model.3mf``
+    3D-printable solid, mm (formats ``stl`` and ``3mf``, :mod:`cko.fabrication.exchange.stl`, built by
     :mod:`cko.fabrication.solid`): by default for non-developable
     designs, which cannot be folded from one sheet.
+
+The option ``outputs`` (``cko fabricate --outputs dxf,stl``) chooses the
+formats; by default every one but the PDF
+(:func:`~cko.fabrication.exchange.formats.default_outputs`).  The crease
+pattern is laid out only when a chosen format draws it, so ``--outputs
+stl,3mf`` makes the solid of a design whose pattern does not fit the sheet;
+asking for ``stl`` or ``3mf`` of a developable design makes a shell unless
+``solid`` says otherwise (``solid = "none"`` with them is refused).
 
 ``fabrication.json``
     The record of the run: ``files`` (the authoritative list of what
@@ -56,13 +69,13 @@ import stat
 import time
 from dataclasses import asdict, dataclass, field, fields, replace
 
-from .crease_pattern import A3_MM, crease_pattern, is_one_sheet
+from .crease_pattern import A3_MM, check_scale, crease_pattern, is_one_sheet
 from ..check import failed
 from .exchange.dxf import DxfOptions
 from ..errors import FabricationError, VerificationError
 from ..files import (OutputError, directory_lock, output_error, remove_stale_temporaries, work_directory,
                     write_json)
-from .exchange.formats import FORMATS, FabricationJob, Written, is_output_name
+from .exchange.formats import FORMATS, FabricationJob, Written, default_outputs, is_output_name, parse_outputs
 from ..design.mesh import LazyGeometry
 
 __all__ = ["FabricationOptions", "FabricationResult", "fabricate", "fabricate_design", "DEFAULT_SCALE_MM",
@@ -77,6 +90,12 @@ SHEETS_MM = {"A2": (594.0, 420.0), "A3": A3_MM, "A4": (297.0, 210.0), "letter": 
              "tabloid": (431.8, 279.4)}
 
 SOLID_CHOICES = ("shell", "hinged", "truss", "none")
+
+#: Paper of the print-and-fold PDF (:mod:`cko.fabrication.exchange.pdf`): the sizes of :data:`SHEETS_MM`.
+PAPER_CHOICES = ("A4", "letter")
+
+#: The formats that are a solid's files.
+SOLID_OUTPUTS = ("stl", "3mf")
 
 def parse_sheet(text):
     """A sheet size ``(width, height)`` mm from ``"WxH"`` (mm), a name in :data:`SHEETS_MM` or two numbers.
@@ -128,6 +147,12 @@ class FabricationOptions:
     solid_parameters : dict
         Panel thickness, hinge gap and web, bar radius: keyword arguments of
         :class:`cko.fabrication.solid.SolidOptions` other than ``mode``.
+    outputs : tuple of str or None
+        The formats to write (names of :data:`~cko.fabrication.exchange.formats.FORMATS`; a
+        comma-separated string or a list, ``"default"`` and ``"all"`` allowed:
+        :func:`~cko.fabrication.exchange.formats.parse_outputs`); ``None``: the default ones.
+    paper : {"A4", "letter"}
+        Paper of the print-and-fold PDF (pages portrait or landscape, whichever needs fewer).
 
     :meth:`from_spec` and :meth:`flat` use one flat namespace of option names
     (``scale_mm``, ``crease``, ``kerf_mm``, ``thickness_mm``, ...), the names of
@@ -149,6 +174,8 @@ class FabricationOptions:
     state: str = "deployed"
     dxf: DxfOptions = DxfOptions()
     solid_parameters: dict = field(default_factory=dict)
+    outputs: tuple = None
+    paper: str = "A4"
 
     def __post_init__(self):
         """Check every option (FabricationError naming it): numbers by :func:`cko.inputs.positive_number`."""
@@ -163,6 +190,14 @@ class FabricationOptions:
         if not isinstance(self.state, str) or self.state not in ("deployed", "folded"):
             raise FabricationError(f"fabrication option 'state' must be 'deployed' or 'folded', got "
                                    f"{shorten(self.state)}")
+        if self.outputs is not None:
+            object.__setattr__(self, "outputs", parse_outputs(self.outputs))
+        paper = {k.lower(): k for k in PAPER_CHOICES}.get(self.paper.strip().lower()) \
+            if isinstance(self.paper, str) else None
+        if paper is None:
+            raise FabricationError(f"fabrication option 'paper' must be one of {', '.join(PAPER_CHOICES)}, got "
+                                   f"{shorten(self.paper)}")
+        object.__setattr__(self, "paper", paper)
         if self.solid is not None and (not isinstance(self.solid, str) or self.solid not in SOLID_CHOICES):
             raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, "
                                    f"got {shorten(self.solid)}")
@@ -206,6 +241,8 @@ class FabricationOptions:
     def flat(self):
         """The options as one flat dict (the ``fabrication`` record of design.json)."""
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("dxf", "solid_parameters")}
+        if self.outputs is not None:
+            out["outputs"] = list(self.outputs)
         out.update(asdict(self.dxf))
         out.update(self.solid_parameters)
         return out
@@ -317,14 +354,10 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     """
     say = progress or (lambda msg: None)
     scale = DEFAULT_SCALE_MM if options.scale_mm is None else options.scale_mm
-    if developable is None:
-        developable = is_one_sheet(t)
-    solid_mode = options.solid or ("none" if developable else "shell")
-    if solid_mode not in SOLID_CHOICES:
-        raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, "
-                               f"got {solid_mode!r}")
+    outputs = default_outputs() if options.outputs is None else options.outputs
+    solid_mode = _solid_mode(t, developable, options, outputs)
     settings = dict(name=name, scale_mm=scale, states=_states(options.state), options=options,
-                    solid_mode=solid_mode,
+                    solid_mode=solid_mode, outputs=outputs, chosen=options.outputs is not None,
                     solid_options=options.solid_options(solid_mode) if solid_mode != "none" else None)
     directory = os.fspath(directory)
     with directory_lock(directory, create=True):
@@ -343,6 +376,22 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     return FabricationResult(files, written.checks, written.notes, seconds, opts)
 
 
+def _solid_mode(t, developable, options, outputs):
+    """The solid to make: the option's; else none for a developable design (``developable`` None: from
+    the geometry, 3.9) unless the user asked for a solid's file (then a shell), a shell otherwise."""
+    asked = options.outputs is not None and any(x in outputs for x in SOLID_OUTPUTS)
+    if options.solid == "none" and asked:
+        raise FabricationError(f"fabrication option 'outputs' asks for {'/'.join(x for x in SOLID_OUTPUTS if x in outputs)}"
+                               f" but option 'solid' is 'none' (choose shell, hinged or truss)")
+    if options.solid is not None:
+        return options.solid
+    if asked:
+        return "shell"
+    if developable is None:
+        developable = is_one_sheet(t)
+    return "none" if developable else "shell"
+
+
 def _write_formats(t, work, settings, say):
     """Build the crease pattern, then write and verify every wanted format in ``work``.
 
@@ -354,21 +403,26 @@ def _write_formats(t, work, settings, say):
     """
     seconds = {}
     geometry = LazyGeometry(t)                                # 3D geometry, built on first use, shared
-    clock = time.perf_counter()
-    say("crease pattern")
     options = settings["options"]
-    cp = crease_pattern(t, scale_mm=settings["scale_mm"], states=settings["states"], tab_mm=options.tab_mm,
-                        sheet_mm=options.sheet_mm, geometry=geometry)
-    seconds["crease pattern"] = time.perf_counter() - clock
-    _require_passed(cp.checks)                                # a wrong pattern: stop before writing files
-    job = FabricationJob(t, cp, geometry, **settings)
-    written = Written([], list(cp.checks), list(cp.notes))
-    for fmt in FORMATS.values():
-        if fmt.is_wanted(job):
-            clock = time.perf_counter()
-            say(f"{fmt.name.upper()} ({fmt.description})")
-            written = written + fmt.write(job, work)
-            seconds[fmt.name] = time.perf_counter() - clock
+    job = FabricationJob(t, None, geometry, **settings)
+    wanted = [f for f in FORMATS.values() if f.is_wanted(job)]
+    written = Written([], [])
+    if any(f.draws_pattern for f in wanted):
+        clock = time.perf_counter()
+        say("crease pattern")
+        cp = crease_pattern(t, scale_mm=settings["scale_mm"], states=settings["states"], tab_mm=options.tab_mm,
+                            sheet_mm=options.sheet_mm, geometry=geometry)
+        seconds["crease pattern"] = time.perf_counter() - clock
+        _require_passed(cp.checks)                            # a wrong pattern: stop before writing files
+        job = replace(job, pattern=cp)
+        written = Written([], list(cp.checks), list(cp.notes))
+    else:                                                     # the solid's own checks say what is too small
+        check_scale(t, settings["scale_mm"], cut=False)
+    for fmt in wanted:
+        clock = time.perf_counter()
+        say(f"{fmt.name.upper()} ({fmt.description})")
+        written = written + fmt.write(job, work)
+        seconds[fmt.name] = time.perf_counter() - clock
     unexpected = [x for x in map(os.path.basename, written.paths) if not is_output_name(x, job.name)]
     if unexpected:                                            # pragma: no cover (a format writing a name not its own)
         raise FabricationError(f"internal: output name(s) {unexpected} are not the names of their formats")

@@ -185,8 +185,10 @@ def fabricate_entry(directory, **options):
             remove_outputs(directory, earlier, name)
         for picture in PREVIEWS:
             if picture not in record["files"]:
-                write_placeholder(os.path.join(directory, picture), f"{name}: no {picture[:-4]} preview",
-                                  record["reason"] or record["status"], format="svg")
+                why = record["reason"] or ("not among the outputs asked for (fabrication option 'outputs')"
+                                           if record["status"] == Status.OK else record["status"])
+                write_placeholder(os.path.join(directory, picture), f"{name}: no {picture[:-4]} preview", why,
+                                  format="svg")
         record["seconds"] = time.perf_counter() - t0
         write_json(os.path.join(directory, RECORD_FILE), record)
     return record

@@ -174,7 +174,8 @@ def _cmd_fabricate(args, out):
     from ..fabrication.fabricate import fabricate
 
     overrides = {"scale_mm": args.scale_mm, "crease": args.crease, "solid": args.solid, "sheet_mm": args.sheet,
-                 "kerf_mm": args.kerf_mm, "colours": args.colours, "state": args.state, "tab_mm": args.tab_mm}
+                 "kerf_mm": args.kerf_mm, "colours": args.colours, "state": args.state, "tab_mm": args.tab_mm,
+                 "outputs": args.outputs, "paper": args.paper, "nozzle_mm": args.nozzle_mm}
     try:
         result = fabricate(args.dir, progress=lambda msg: print(f"cko fabricate: {msg}", file=sys.stderr),
                            **overrides)
@@ -281,6 +282,11 @@ def build_parser():
     fb.add_argument("--colours", help="DXF colour profile: standard (default) or red-cut")
     fb.add_argument("--tab-mm", type=_number, help="glue tab width (default 5 mm)")
     fb.add_argument("--state", choices=("deployed", "folded"), help="state of the solid and FOLD folded form")
+    fb.add_argument("--outputs", help="comma-separated formats to write: dxf, svg, pdf, fold, preview, stl, 3mf, "
+                    "or default (all but pdf) and all; e.g. default,pdf or stl,3mf (default: default)")
+    fb.add_argument("--paper", help="paper of the print-and-fold PDF: A4 (default) or letter")
+    fb.add_argument("--nozzle-mm", type=_number, help="the printer's nozzle: every printed feature of the solid at "
+                    "least two nozzle widths (default 0.4 mm)")
     fb.set_defaults(run=_cmd_fabricate)
     sm = sub.add_parser("simulate", help="nodal bar-and-hinge simulation of a design written by `cko design`: "
                         "DIR/simulation.json, compression.png, compression.gif")

@@ -15,15 +15,21 @@ format passed.
 
 Adding a format is one module with ``write`` and one line in :data:`FORMATS`
 (its name, its module, the names of the files it writes, whether it is wanted
-for a job).  A format's module is imported only when the format is written,
-so a job that writes no solid never imports trimesh or manifold3d.
+for a job, whether it draws the crease pattern).  A format's module is imported
+only when the format is written, so a job that writes no solid never imports
+trimesh or manifold3d.  A job writes the formats of its ``outputs``
+(:func:`default_outputs` unless the user chose, ``cko fabricate --outputs``);
+the crease pattern is built only when one of them draws it, so a pattern too
+big for the sheet does not stop ``--outputs stl``.
 
 Examples
 --------
 >>> list(FORMATS)
-['dxf', 'svg', 'fold', 'preview', 'stl']
->>> FORMATS["dxf"].owns("crease_pattern_2.dxf"), FORMATS["stl"].owns("model.3mf")
+['dxf', 'svg', 'pdf', 'fold', 'preview', 'stl', '3mf']
+>>> FORMATS["dxf"].owns("crease_pattern_2.dxf"), FORMATS["3mf"].owns("model.3mf")
 (True, True)
+>>> parse_outputs("default,pdf")
+('dxf', 'svg', 'pdf', 'fold', 'preview', 'stl', '3mf')
 >>> is_output_name("../model.stl")
 False
 """
@@ -34,7 +40,7 @@ import importlib
 import re
 from dataclasses import dataclass, field
 
-__all__ = ["FabricationJob", "Written", "Format", "FORMATS", "is_output_name"]
+__all__ = ["FabricationJob", "Written", "Format", "FORMATS", "default_outputs", "parse_outputs", "is_output_name"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +67,14 @@ class FabricationJob:
         ``"shell"``, ``"hinged"``, ``"truss"`` or ``"none"``.
     solid_options : cko.fabrication.solid.SolidOptions or None
         The solid's options (``None``: no solid is made).
+    outputs : tuple of str
+        The formats asked for (names of :data:`FORMATS`).
+    chosen : bool
+        Whether the user chose ``outputs`` (a format that cannot be written is then an error, not skipped).
+    cache : dict
+        What several formats of the job share (the solid of ``stl`` and ``3mf``), made by the first.
+
+    ``pattern`` is None when no format of ``outputs`` draws the crease pattern.
     """
 
     tessellation: object
@@ -72,6 +86,9 @@ class FabricationJob:
     options: object
     solid_mode: str = "none"
     solid_options: object = None
+    outputs: tuple = ()
+    chosen: bool = False
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -90,9 +107,11 @@ class Written:
 @dataclass(frozen=True)
 class Format:
     """One file format: its ``name``, the ``module`` whose ``write(job, directory)`` writes it, the
-    regular expression of the file ``names`` it writes, a ``description``, ``wanted(job)`` and
-    ``after_design``: the extension of a file named after the design it also writes (``"fold"``:
-    ``<design>.fold``), or None."""
+    regular expression of the file ``names`` it writes, a ``description``, ``wanted(job)`` (besides
+    being among the job's outputs), ``after_design``: the extension of a file named after the design it
+    also writes (``"fold"``: ``<design>.fold``), or None, ``draws_pattern``: whether it needs the crease
+    pattern, ``function``: the name of its writer in ``module``, and ``default``: whether it is written
+    when the user does not choose the outputs."""
 
     name: str
     module: str
@@ -100,14 +119,18 @@ class Format:
     description: str
     wanted: object = None
     after_design: str = None
+    draws_pattern: bool = True
+    function: str = "write"
+    default: bool = True
 
     def write(self, job, directory):
         """Write this format's files of ``job`` into ``directory``: :class:`Written`."""
-        return importlib.import_module(self.module).write(job, directory)
+        return getattr(importlib.import_module(self.module), self.function)(job, directory)
 
     def is_wanted(self, job):
-        """Whether ``job`` asks for this format (default: always)."""
-        return True if self.wanted is None else bool(self.wanted(job))
+        """Whether ``job`` asks for this format: among its ``outputs`` and, if the format says when it is
+        wanted, wanted."""
+        return self.name in job.outputs and (self.wanted is None or bool(self.wanted(job)))
 
     def owns(self, name, design=None):
         """Whether the plain file name ``name`` is one this format writes (for the design named ``design``:
@@ -129,13 +152,64 @@ FORMATS = {f.name: f for f in (
            "laser-cutter crease pattern, one file per sheet, mm"),
     Format("svg", "cko.fabrication.exchange.svg", r"crease_pattern(_[1-9][0-9]{0,5})?\.svg",
            "SVG crease pattern for SVG-driven cutters, one file per sheet, true size in mm"),
+    Format("pdf", "cko.fabrication.exchange.pdf", r"crease_pattern\.pdf",
+           "print-and-fold PDF, 1:1, every sheet tiled onto A4 or Letter pages", default=False),
     Format("fold", "cko.fabrication.exchange.fold", r"pattern\.fold",
            "FOLD 1.2 crease pattern and folded form, mm (pattern.fold and <design>.fold)", after_design="fold"),
     Format("preview", "cko.fabrication.exchange.previews", r"pattern\.svg|model\.svg",
            "SVG previews of the pattern and of the model, mm"),
-    Format("stl", "cko.fabrication.exchange.stl", r"model\.stl|model\.3mf",
-           "3D-printable solid, binary STL and 3MF, mm", _solid_wanted),
+    Format("stl", "cko.fabrication.exchange.stl", r"model\.stl",
+           "3D-printable solid, binary STL, mm", _solid_wanted, draws_pattern=False),
+    Format("3mf", "cko.fabrication.exchange.stl", r"model\.3mf",
+           "3D-printable solid, 3MF named after the design, mm", _solid_wanted, draws_pattern=False,
+           function="write_3mf"),
 )}
+
+def default_outputs():
+    """The formats ``cko fabricate`` writes unless told otherwise: every format of :data:`FORMATS` but the
+    print-and-fold PDF (the solid's only when a solid is made, the 3MF only where trimesh can write it)."""
+    return tuple(name for name, f in FORMATS.items() if f.default)
+
+
+def _output_groups():
+    """Words of ``outputs`` that stand for several formats."""
+    return {"default": default_outputs(), "all": tuple(FORMATS)}
+
+
+def parse_outputs(value):
+    """The formats of the fabrication option ``outputs``: a tuple of names of :data:`FORMATS`, in their order.
+
+    ``value`` is a comma-separated string (``"dxf,stl"``) or a list of names; ``"default"``
+    (:func:`default_outputs`) and ``"all"`` stand for several; ``None`` is :func:`default_outputs`.
+
+    Raises
+    ------
+    FabricationError
+        Not a string or list of strings, empty, or a name that is no format.
+    """
+    from ...errors import FabricationError
+    from ...inputs import shorten
+
+    if value is None:
+        return default_outputs()
+    groups = _output_groups()
+    choices = ", ".join(list(FORMATS) + list(groups))
+    words = value.split(",") if isinstance(value, str) else value
+    if not isinstance(words, (list, tuple)) or not all(isinstance(w, str) for w in words):
+        raise FabricationError(f"fabrication option 'outputs' must be a comma-separated list of {choices}; got "
+                               f"{shorten(value)}")
+    chosen = set()
+    for word in (w.strip().lower() for w in words):
+        if word in groups:
+            chosen.update(groups[word])
+        elif word in FORMATS:
+            chosen.add(word)
+        elif word:
+            raise FabricationError(f"fabrication option 'outputs': {shorten(word)} is not an output (choose from "
+                                   f"{choices})")
+    if not chosen:
+        raise FabricationError(f"fabrication option 'outputs' is empty (choose from {choices})")
+    return tuple(name for name in FORMATS if name in chosen)
 
 
 def is_output_name(name, design=None):

@@ -1,8 +1,9 @@
 """The solid's files: binary STL and 3MF in mm, each re-read and verified before it appears.
 
-:func:`write` is the format's writer (:mod:`~cko.fabrication.exchange.formats`):
-it builds the job's solid (:func:`cko.fabrication.solid.make_solid`, itself
-verified) from the facet mesh of the job's state and writes it with
+:func:`write` (``model.stl``) and :func:`write_3mf` (``model.3mf``) are the
+formats' writers (:mod:`~cko.fabrication.exchange.formats`): the first of them
+builds the job's solid (:func:`cko.fabrication.solid.make_solid`, itself
+verified) from the facet mesh of the job's state, both write it with
 :func:`write_solid`.
 """
 
@@ -24,12 +25,7 @@ from ..points import unique_rows
 from ..solid.options import Solid
 from .formats import Written
 
-__all__ = ["write", "write_solid", "can_write_3mf", "PRINTABLE_BAR_RADIUS_MM"]
-
-#: Bars thinner than this radius (mm) are noted as hard to print: 0.8 mm
-#: diameter is about two extrusion widths of a 0.4 mm FDM nozzle.
-PRINTABLE_BAR_RADIUS_MM = 0.4
-
+__all__ = ["write", "write_3mf", "write_solid", "can_write_3mf"]
 
 def can_write_3mf():
     """True when trimesh can write 3MF here (its exporter needs lxml and networkx)."""
@@ -37,27 +33,49 @@ def can_write_3mf():
 
 
 def write(job, directory):
-    """The solid format's writer: ``model.stl`` (and ``model.3mf``) of ``job``'s solid, verified.
+    """The STL format's writer (:mod:`~cko.fabrication.exchange.formats`): ``model.stl`` of ``job``'s solid,
+    verified.
 
     Returns
     -------
     Written
-        The files, the solid's checks and the files' checks; a note when the
-        truss's bars are thinner than :data:`PRINTABLE_BAR_RADIUS_MM`.
+        The file, the solid's checks (when this writer built the solid: see :func:`_job_solid`) and the
+        file's.  (Bars, panels and webs thinner than two nozzle widths are refused before anything is built:
+        :class:`~cko.fabrication.solid.SolidOptions` ``nozzle_mm``.)
     """
+    return _write_kinds(job, directory, ("stl",))
+
+
+def write_3mf(job, directory):
+    """The 3MF format's writer: ``model.3mf`` of ``job``'s solid (one object named after the design),
+    verified as :func:`write`'s STL.  Where trimesh cannot write 3MF (:func:`can_write_3mf`), nothing when
+    the 3MF is a default output, and a :class:`~cko.errors.FabricationError` when the user asked for it."""
+    if not can_write_3mf():
+        if job.chosen:
+            raise FabricationError("fabrication option 'outputs': 3mf needs the Python packages lxml and "
+                                   "networkx, which are not installed")
+        return Written([], [])
+    return _write_kinds(job, directory, ("3mf",))
+
+
+def _job_solid(job):
+    """``(solid, written)`` for ``job``: the solid is built and verified once per job and shared by the STL and
+    the 3MF (``job.cache``); ``written`` holds its checks for the first writer only."""
     from ..solid import make_solid
 
+    if "solid" in job.cache:
+        return job.cache["solid"], Written([], [])
     solid = make_solid(job.geometry.facet_mesh(job.states), scale_mm=job.scale_mm, options=job.solid_options)
-    notes = []
-    if job.solid_mode == "truss" and solid.options.bar_radius_mm < PRINTABLE_BAR_RADIUS_MM:
-        notes.append(f"truss bars of radius {solid.options.bar_radius_mm:.3g} mm (limited by the design's "
-                     f"clearances at {job.scale_mm:g} mm per unit) are thinner than {PRINTABLE_BAR_RADIUS_MM:g} mm, "
-                     "which most printers need: use a larger scale")
-    files = write_solid(solid, directory, name=job.name)
-    return Written(files.paths, list(solid.checks) + files.checks, notes)
+    job.cache["solid"] = solid
+    return solid, Written([], list(solid.checks))
 
 
-def write_solid(solid: Solid, directory, *, stem="model", name=None):
+def _write_kinds(job, directory, kinds):
+    solid, out = _job_solid(job)
+    return out + write_solid(solid, directory, name=job.name, kinds=kinds)
+
+
+def write_solid(solid: Solid, directory, *, stem="model", name=None, kinds=None):
     """Write the solid as binary STL (mm) and, when :func:`can_write_3mf`, 3MF; verify each file.
 
     The files hold the solid's surface with its vertices rounded to float32
@@ -80,6 +98,8 @@ def write_solid(solid: Solid, directory, *, stem="model", name=None):
         File name without extension.
     name : str or None
         The 3MF object's name (slicers list the object by it; default ``stem``).
+    kinds : tuple of {"stl", "3mf"} or None
+        The files to write (default: ``("stl", "3mf")``, the 3MF only when :func:`can_write_3mf`).
 
     Returns
     -------
@@ -111,14 +131,26 @@ def write_solid(solid: Solid, directory, *, stem="model", name=None):
     directory = os.fspath(directory)
     if not os.path.isdir(directory):
         raise FabricationError(f"output directory {directory!r} does not exist")
-    mesh = _float32_mesh(solid.mesh)
-    if not mesh.is_volume:
-        raise VerificationError("the solid's surface rounded to float32 for the file is not a closed volume "
-                                "(parts closer than the rounding touch)")
+    mesh = _file_mesh(solid)
     out = Written([], [])
-    for kind in ("stl", "3mf") if can_write_3mf() else ("stl",):
+    if kinds is None:
+        kinds = ("stl", "3mf") if can_write_3mf() else ("stl",)
+    for kind in kinds:
         out = out + _write_verified(mesh, solid.mesh.bounds, directory, stem, kind, name or stem)
     return out
+
+
+def _file_mesh(solid):
+    """The surface the files hold (:func:`_float32_mesh` of the solid's), checked to be a closed volume; made
+    once per solid (the STL and the 3MF share it)."""
+    mesh = solid.__dict__.get("_file_mesh")
+    if mesh is None:
+        mesh = _float32_mesh(solid.mesh)
+        if not mesh.is_volume:
+            raise VerificationError("the solid's surface rounded to float32 for the file is not a closed volume "
+                                    "(parts closer than the rounding touch)")
+        solid.__dict__["_file_mesh"] = mesh
+    return mesh
 
 
 def _float32_mesh(mesh):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from numbers import Real
 
 import numpy as np
@@ -26,7 +26,8 @@ from .boxes import _box_pairs
 from .facets import _corner_cuts, _end_slab, _facets, _vertex_joint_points
 from .hinged import _hinged_insets, _hinged_keep, _hinged_parts, _inset_triangles
 from .manifolds import _hull, _hulls, _sphere, _trim, _union
-from .options import MIN_PANEL_SCALE, MIN_PRINTABLE_MM, PANEL_OVERHANG, Solid, SolidOptions
+from .options import (MIN_FEATURE_NOZZLES, MIN_PANEL_SCALE, MIN_PRINTABLE_MM, PANEL_OVERHANG, Solid,
+                      SolidOptions, _round)
 from .truss import _bar, _bar_circles, _bar_frames, _truss_manifold, _truss_radii
 from .verify import _checks
 from .volume import _part_groups
@@ -43,7 +44,7 @@ class _Plan:
     top: np.ndarray | None
     n_panels: int
     joints: list                    # shell, hinged: point sets of the vertex joints
-    slab: tuple | None              # shell, hinged: the solid is cut to z0 <= z <= z1 (flat ends)
+    slab: tuple | None              # the solid is cut to z0 <= z <= z1 (flat ends; truss: z1 may be None)
     volume_upper: float             # sum of the parts' volumes, mm^3
     cut: dict                       # shell, hinged: prism index -> points of the prism with corners cut (facets.py)
     groups: list                    # shell, hinged: the parts (cut) as quadrature groups, for the volume check
@@ -61,12 +62,15 @@ def _plan(mesh, scale_mm, options):
     chi = len(V) - len(E) + len(fc.P)
     opt = options
     if opt.mode in ("shell", "hinged"):
+        _require_nozzles("thickness_mm", opt.thickness_mm, opt)
+        if opt.mode == "hinged":
+            _require_nozzles("web_mm", opt.web_mm, opt)
         if opt.mode == "shell":
             _check_shell_thickness(fc, V, mesh, scale_mm, opt)
             n = fc.normal[:, None, :] * (opt.thickness_mm / 2)
             bottom, top, n_panels, half = fc.P - n, fc.P + n, len(fc.P), opt.thickness_mm / 2
         else:
-            (pb, pt), (wb, wt) = _hinged_parts(fc, opt)
+            (pb, pt), (wb, wt) = _hinged_parts(fc, opt, scale_mm)
             _check_hinged_thickness(fc, V, mesh, scale_mm, opt)
             bottom, top, n_panels, half = np.concatenate([pb, wb]), np.concatenate([pt, wt]), len(pb), opt.web_mm / 2
         joints = _vertex_joint_points(V, np.asarray(mesh.faces), fc.normal, half)
@@ -82,12 +86,40 @@ def _plan(mesh, scale_mm, options):
                                                                              PANEL_OVERHANG * opt.web_mm)
         return _Plan(opt, 1 - chi, reach, bottom, top, n_panels, joints, slab, upper, cut, groups)
     rb, rj = _truss_radii(fc, V, E, opt)
-    opt = SolidOptions(mode="truss", thickness_mm=opt.thickness_mm, gap_mm=opt.gap_mm, web_mm=opt.web_mm,
-                       bar_radius_mm=rb, joint_radius_mm=rj, segments=opt.segments)
+    _require_bar_nozzles(rb, opt, scale_mm)
+    opt = replace(opt, bar_radius_mm=rb, joint_radius_mm=rj)
     L = np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)
     bars = 0.5 * opt.segments * rb ** 2 * math.sin(2 * math.pi / opt.segments) * float(np.sum(L))
     joints = float(_sphere(rj, opt.segments).volume()) * len(V)
-    return _Plan(opt, len(E) - len(V) + 1, max(rb, rj), None, None, 0, [], None, bars + joints, {}, [])
+    slab = _end_slab(mesh, scale_mm) or (float(V[:, 2].min()), None)     # a flat foot at least
+    return _Plan(opt, len(E) - len(V) + 1, max(rb, rj), None, None, 0, [], slab, bars + joints, {}, [])
+
+
+def _require_nozzles(name, value, opt):
+    """Refuse a printed feature ``name`` (mm) thinner than :data:`MIN_FEATURE_NOZZLES` nozzle widths."""
+    least = MIN_FEATURE_NOZZLES * opt.nozzle_mm
+    if value < least * (1 - tol.NOZZLE_WIDTH_RTOL):
+        raise FabricationError(f"solid option '{name}' = {value:g} mm is thinner than {MIN_FEATURE_NOZZLES} nozzle "
+                               f"widths ({least:g} mm at nozzle_mm = {opt.nozzle_mm:g}), which a slicer breaks up: "
+                               f"use {name} >= {least:g}")
+
+
+def _require_bar_nozzles(rb, opt, scale_mm):
+    """Refuse truss bars whose diameter ``2 rb`` is under :data:`MIN_FEATURE_NOZZLES` nozzle widths: the
+    option's, or the default limited by the design's clearances, which grow with the scale (then say which
+    scale allows them)."""
+    least = MIN_FEATURE_NOZZLES * opt.nozzle_mm / 2
+    if rb >= least * (1 - tol.NOZZLE_WIDTH_RTOL):
+        return
+    if opt.bar_radius_mm is not None:
+        raise FabricationError(f"solid option 'bar_radius_mm' = {rb:g} mm makes bars thinner than "
+                               f"{MIN_FEATURE_NOZZLES} nozzle widths ({2 * least:g} mm across at nozzle_mm = "
+                               f"{opt.nozzle_mm:g}), which a slicer breaks up: use bar_radius_mm >= {least:g}")
+    scale = _round(scale_mm * least / rb, math.ceil)
+    raise FabricationError(f"solid option 'bar_radius_mm': the bars that fit this design at {scale_mm:g} mm per unit "
+                           f"(radius {rb:.3g} mm, limited by its clearances) are thinner than {MIN_FEATURE_NOZZLES} "
+                           f"nozzle widths ({2 * least:g} mm across at nozzle_mm = {opt.nozzle_mm:g}), which a slicer "
+                           f"breaks up: use scale_mm >= {scale:g}")
 
 
 # ---------------------------------------------------------------------------- the thickness that fits
@@ -379,25 +411,25 @@ def _check_hinged_thickness(fc, V, mesh, scale_mm, opt):
                            f"gap or a larger scale fits thicker panels)")
 
 
-def _round(x, direction, digits=4):
-    """``x > 0`` to ``digits`` significant digits, rounded down (``math.floor``) or up (``math.ceil``) and a
-    little further, so that the printed number is on the safe side of ``x``."""
-    q = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
-    nudge = tol.ADVICE_ROUNDING_RTOL
-    return direction(x * (1 - nudge if direction is math.floor else 1 + nudge) / q) * q
-
-
 def _volume_lower_bound(plan, parts):
     """A rigorous lower bound on the union's volume, mm^3: disjoint parts inside it.
 
     Hinged: the panels (pairwise at least the gap apart), cut to the slab;
     truss: the joints (``2 r_j`` below the shortest edge and the clearances
-    of :func:`_truss_radii`); shell: the largest panel cut to the slab.
+    of :func:`_truss_radii`), cut to the slab; shell: the largest panel cut
+    to the slab.
     """
     opt = plan.options
-    if opt.mode == "truss":
-        return float(_sphere(opt.joint_radius_mm, opt.segments).volume()) \
-            * len(parts["joints"])
+    if opt.mode == "truss":                 # the joints cut by the end planes (the flat foot) count as cut
+        sphere = _sphere(opt.joint_radius_mm, opt.segments)
+        z = np.asarray(parts["joints"], float)[:, 2]
+        z0, z1 = plan.slab
+        cut = z - z0 < opt.joint_radius_mm
+        if z1 is not None:
+            cut |= z1 - z < opt.joint_radius_mm
+        whole = float(sphere.volume()) * int(np.sum(~cut))
+        return whole + sum(_trim(sphere.translate(tuple(v)), plan.slab, "joint cut to the end rings").volume()
+                           for v in np.asarray(parts["joints"], float)[cut])
     # only the panels reaching past an end plane are cut (a cut copy of any other is the panel itself)
     cut = [_trim(p, plan.slab, "panel").volume() if _crosses(p, plan.slab) else p.volume() for p in parts["panels"]]
     return float(np.sum(cut)) if opt.mode == "hinged" else float(np.max(cut))
@@ -506,7 +538,8 @@ def make_solid(mesh: FacetMesh, *, scale_mm, options: SolidOptions = SolidOption
         lower = _volume_lower_bound(plan, parts)
     else:
         V = np.asarray(mesh.vertices, float) * scale_mm
-        manifold = _truss_manifold(V, np.asarray(mesh.edges), opt.bar_radius_mm, opt.joint_radius_mm, opt.segments)
+        manifold = _trim(_truss_manifold(V, np.asarray(mesh.edges), opt.bar_radius_mm, opt.joint_radius_mm,
+                                         opt.segments), plan.slab, "truss cut to its end rings (a flat foot)")
         lower = _volume_lower_bound(plan, {"joints": V})
     out = manifold.to_mesh64()
     tm = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3].copy(), np.asarray(out.tri_verts).astype(np.int64),
@@ -574,5 +607,6 @@ def solid_checks(solid: Solid, mesh: FacetMesh, scale_mm=None) -> list:
     """
     scale_mm = solid.scale_mm if scale_mm is None else float(scale_mm)
     plan = _plan(mesh, scale_mm, solid.options)
-    parts = {"joints": mesh.vertices} if plan.options.mode == "truss" else _parts(plan, mesh, scale_mm)
+    parts = {"joints": np.asarray(mesh.vertices, float) * scale_mm} if plan.options.mode == "truss" \
+        else _parts(plan, mesh, scale_mm)
     return _checks(solid, mesh, scale_mm, plan, _volume_lower_bound(plan, parts))

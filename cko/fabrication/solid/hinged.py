@@ -29,10 +29,12 @@ the web's half thickness ``w/2``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...errors import FabricationError
-from .options import MIN_PANEL_SCALE, PANEL_OVERHANG
+from .options import MIN_PANEL_SCALE, PANEL_OVERHANG, _round
 
 
 def _hinged_insets(fc, gap, thickness):
@@ -80,7 +82,11 @@ def _hinged_keep(fc, gap, thickness):
     return np.minimum(k_out, k_in)
 
 
-def _hinged_parts(fc, opt):
+def _hinged_parts(fc, opt, scale_mm):
+    """The hinged panels and webs (bottom and top corner arrays each) of the facets ``fc`` at ``scale_mm``;
+    refuse a web not thinner than the gap, or a gap that leaves a panel under :data:`MIN_PANEL_SCALE` of its
+    facet (saying which gap fits, and which scale fits this gap: the insets are mm, the facets' altitudes
+    grow with the scale, so a panel keeps ``1 - (1 - k) s0 / s`` of its size at scale ``s``)."""
     t, g, w = opt.thickness_mm, opt.gap_mm, opt.web_mm
     if w >= g:
         raise FabricationError(f"solid option 'web_mm' must be less than gap_mm = {g:g} in hinged mode (the web "
@@ -90,13 +96,18 @@ def _hinged_parts(fc, opt):
         f = int(np.argmin(keep))
         sharp = _sharpest_fold_deg(fc, f)
         lo, hi = 0.0, g
+        scale = scale_mm * (1 - float(keep[f])) / (1 - MIN_PANEL_SCALE)
+        larger = f"scale_mm >= {_round(scale, math.ceil):g} fits this gap" if math.isfinite(scale) else \
+            "no scale fits this gap"
         if _hinged_keep(fc, 0.0, t).min() < MIN_PANEL_SCALE:
-            hint = (f"no gap fits at thickness_mm = {t:g}: use thinner panels or a larger scale")
+            hint = f"no gap fits at thickness_mm = {t:g}: use thinner panels or {larger}"
         else:
             for _ in range(60):
                 mid = 0.5 * (lo + hi)
                 lo, hi = (mid, hi) if _hinged_keep(fc, mid, t).min() >= MIN_PANEL_SCALE else (lo, mid)
-            hint = f"gap_mm <= {lo:.3g} fits at thickness_mm = {t:g}, or use a larger scale"
+            hint = (f"gap_mm <= {lo:.3g} fits at thickness_mm = {t:g}, or {larger}" if lo > w else
+                    f"only gaps of at most {lo:.3g} mm fit at thickness_mm = {t:g}, not wider than the web "
+                    f"(web_mm = {w:g}): {larger}")
         raise FabricationError(
             f"solid option 'gap_mm' = {g:g} is too large for this design at this scale: facet {f} (inradius "
             f"{fc.inradius[f]:.3g} mm, smallest facet inradius {fc.inradius.min():.3g} mm, creases folded up to "

@@ -66,5 +66,6 @@ def _union(parts, what):
 def _trim(man, slab, what):
     if slab is None:
         return man
-    z0, z1 = slab
-    return _ok(man.trim_by_plane((0.0, 0.0, 1.0), z0).trim_by_plane((0.0, 0.0, -1.0), -z1), what)
+    z0, z1 = slab                               # z1 None: cut at the bottom only
+    man = man.trim_by_plane((0.0, 0.0, 1.0), z0)
+    return _ok(man if z1 is None else man.trim_by_plane((0.0, 0.0, -1.0), -z1), what)

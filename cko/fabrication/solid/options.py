@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 from numbers import Integral
 
 import manifold3d as m3
 import trimesh
 
+from ... import tolerances as tol
 from ...errors import FabricationError
 from ...inputs import positive_number, shorten
 
@@ -21,7 +23,7 @@ SOLID_MODES = ("shell", "hinged", "truss")
 MIN_PANEL_SCALE = 0.2
 
 #: Hinged mode: the panels overhang the boundary edges by this fraction of the
-#: web thickness (0.05 mm for the default 0.4 mm web), so that the web's side
+#: web thickness (0.1 mm for the default 0.8 mm web), so that the web's side
 #: lies inside the panel: flush, the two sides are coplanar and the union
 #: touches itself where the panel ends.  The solid may therefore reach
 #: ``hypot(t/2, overhang)`` past the design's bounding box instead of ``t/2``
@@ -49,6 +51,24 @@ MIN_PRINTABLE_MM = 0.01
 #: ``segments: 1e9`` would exhaust memory).
 MAX_SEGMENTS = 256
 
+#: Every printed feature -- a truss bar's diameter, a shell's or hinged panel's thickness, a hinged web -- must
+#: be at least this many nozzle widths (``nozzle_mm``) across: a slicer lays a wall of one extrusion width
+#: only where the wall is wider than about one nozzle, and breaks thinner features up (PrusaSlicer 2.5 broke
+#: 4 of 9 hinged webs of 0.4 mm per layer with a 0.4 mm nozzle); two widths are two perimeters, which it
+#: keeps whole.
+MIN_FEATURE_NOZZLES = 2
+
+#: Height of the first printed layer, mm: the slicers' default for a 0.4 mm nozzle (PrusaSlicer's 0.2 mm
+#: profiles).  The first layer's contact with the bed is checked in the middle of it, where slicers slice.
+FIRST_LAYER_MM = 0.2
+
+#: Least first-layer contact, mm^2: the cross-section in the middle of the first layer (:data:`FIRST_LAYER_MM`)
+#: without the parts narrower than a nozzle (no slicer extrudes there) must have this area.  Trusses that
+#: stood on their joint spheres touched the bed in 8 dots of 0.2-0.5 mm^2 (1.9-3.8 mm^2 in all): PrusaSlicer
+#: 2.5 laid 0.8-3.1 mm^2 of filament there, or warned of an empty first layer, or found the print empty;
+#: 10 mm^2 is a line of two 0.4 mm extrusions 12.5 mm long, the least that holds a small part to the bed.
+FIRST_LAYER_MIN_AREA_MM2 = 10.0
+
 #: Truss mode: default bar radius (mm), clipped to a third of the smallest
 #: facet inradius (so the default joint, 1.5 x the bar, is at most half of
 #: it) and to the clearances of :data:`TRUSS_CLEARANCE_FRACTION`.
@@ -69,14 +89,14 @@ class SolidOptions:
         refuses more than :data:`cko.tolerances.SOLID_THICKNESS_CLEARANCE_FRACTION`
         of the thickness at which parts that share no vertex touch (hinged:
         panels that share no crease) or the tube's inside closes.
-    gap_mm : float
+    gap_mm : float or None
         Hinged: smallest clear distance ``g`` between the panels of two faces
-        that share a crease.  Default 0.8 mm.
-    web_mm : float
-        Hinged: web thickness ``w``; must be less than ``thickness_mm`` (and,
+        that share a crease.  Default (None) 3 nozzle widths, 1.2 mm.
+    web_mm : float or None
+        Hinged: web thickness ``w``; in hinged mode less than ``thickness_mm`` (and,
         checked by :func:`make_solid` in hinged mode, less than ``gap_mm``,
         so that a web keeps clear of the panel across its crease).  Default
-        0.4 mm.
+        (None) :data:`MIN_FEATURE_NOZZLES` nozzle widths, 0.8 mm.
     bar_radius_mm : float or None
         Truss bar radius ``r_b``; None: :data:`DEFAULT_BAR_RADIUS_MM` clipped
         to a third of the smallest facet inradius and to the clearances of
@@ -87,6 +107,13 @@ class SolidOptions:
     segments : int
         Circular segments of cylinders and spheres (manifold3d rounds a
         sphere's up to a multiple of 4); 3 to :data:`MAX_SEGMENTS`.
+    nozzle_mm : float
+        The printer's nozzle diameter (default 0.4 mm).  Every printed
+        feature is at least :data:`MIN_FEATURE_NOZZLES` nozzle widths across:
+        the shell's and the hinged panels' thickness, the hinged webs, the
+        truss bars' diameter; :func:`make_solid` refuses less, naming the
+        option (and, for the truss, whose radii scale with the design, the
+        scale that allows it).
 
     Every length is checked by :func:`cko.inputs.positive_number`
     (a number of mm, not a bool or string, from :data:`MIN_PRINTABLE_MM` to
@@ -100,22 +127,27 @@ class SolidOptions:
 
     mode: str = "shell"
     thickness_mm: float = 1.2
-    gap_mm: float = 0.8
-    web_mm: float = 0.4
+    gap_mm: float | None = None
+    web_mm: float | None = None
     bar_radius_mm: float | None = None
     joint_radius_mm: float | None = None
     segments: int = 16
+    nozzle_mm: float = 0.4
 
     def __post_init__(self):
         if not isinstance(self.mode, str) or self.mode not in SOLID_MODES:
             raise FabricationError(f"solid option 'mode' must be one of {', '.join(map(repr, SOLID_MODES))}, "
                                    f"got {self.mode!r}")
+        object.__setattr__(self, "nozzle_mm", _positive("nozzle_mm", self.nozzle_mm))
+        for name, nozzles in (("gap_mm", 3), ("web_mm", MIN_FEATURE_NOZZLES)):   # the defaults: nozzle widths
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, round(nozzles * self.nozzle_mm, 9))     # to 1 nm: 1.2, not 1.2000000000000002
         for name in ("thickness_mm", "gap_mm", "web_mm"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
         for name in ("bar_radius_mm", "joint_radius_mm"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        if self.web_mm >= self.thickness_mm:
+        if self.mode == "hinged" and self.web_mm >= self.thickness_mm:
             raise FabricationError(f"solid option 'web_mm' must be less than thickness_mm = {self.thickness_mm:g}, "
                                    f"got {self.web_mm:g}")
         if (self.bar_radius_mm is not None and self.joint_radius_mm is not None
@@ -180,3 +212,11 @@ class Solid:
     @property
     def triangles(self):
         return int(self.manifold.num_tri())
+
+
+def _round(x, direction, digits=4):
+    """``x > 0`` to ``digits`` significant digits, rounded down (``math.floor``) or up (``math.ceil``) and a
+    little further, so that the printed number is on the safe side of ``x``."""
+    q = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    nudge = tol.ADVICE_ROUNDING_RTOL
+    return direction(x * (1 - nudge if direction is math.floor else 1 + nudge) / q) * q

@@ -19,7 +19,7 @@ from ... import tolerances as tol
 from ...errors import FabricationError
 from ..points import unique_rows
 from .manifolds import _ok, _sphere, _union
-from .options import DEFAULT_BAR_RADIUS_MM, TRUSS_CLEARANCE_FRACTION
+from .options import DEFAULT_BAR_RADIUS_MM, MIN_FEATURE_NOZZLES, TRUSS_CLEARANCE_FRACTION
 
 
 # ---------------------------------------------------------------------------- clearances and radii
@@ -104,13 +104,14 @@ def _truss_radii(fc, V, E, opt):
         if getattr(opt, name) is not None:
             refuse(name, getattr(opt, name), phi * r_in, hole)
     # clearances matter up to the largest radius sum allowed by the holes
-    big = min(max(opt.bar_radius_mm or DEFAULT_BAR_RADIUS_MM, opt.joint_radius_mm or 0.0,
-                  1.5 * (opt.bar_radius_mm or DEFAULT_BAR_RADIUS_MM)), phi * r_in)
+    default = max(DEFAULT_BAR_RADIUS_MM, MIN_FEATURE_NOZZLES * opt.nozzle_mm / 2)
+    big = min(max(opt.bar_radius_mm or default, opt.joint_radius_mm or 0.0,
+                  1.5 * (opt.bar_radius_mm or default)), phi * r_in)
     c_ee, c_ve, c_vv = _truss_clearances(V, E, 2 * big / phi)
     rb = opt.bar_radius_mm
     if rb is None:
         rj_given = opt.joint_radius_mm
-        rb = min(DEFAULT_BAR_RADIUS_MM, r_in / 3, phi * c_ee / 2,
+        rb = min(default, r_in / 3, phi * c_ee / 2,
                  phi * c_ve / 2.5 if rj_given is None else min(phi * c_ve - rj_given, rj_given),
                  phi * c_vv / 3 if rj_given is None else math.inf)
         if not rb > 0:

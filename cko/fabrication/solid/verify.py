@@ -11,6 +11,7 @@ from ... import tolerances as tol
 from ...check import Check
 from ..points import unique_rows
 from .facets import _design_bbox
+from .options import FIRST_LAYER_MIN_AREA_MM2, FIRST_LAYER_MM
 from .volume import _VOLUME_SAMPLES_PILOT, _union_volume_quadrature, samples_for_tolerance
 
 
@@ -48,6 +49,11 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
         vtol = max(tol.SOLID_VOLUME_RTOL, 6 * se / est)
         checks.append(Check("volume equals the quadrature of the parts' union (relative error)",
                             err <= vtol, err, vtol))
+    contact = first_layer_contact(man, solid.options.nozzle_mm)
+    checks.append(Check(f"first layer ({FIRST_LAYER_MM:g} mm) holds to the bed: contact at least "
+                        f"{FIRST_LAYER_MIN_AREA_MM2:g} mm^2 where a nozzle of {solid.options.nozzle_mm:g} mm extrudes "
+                        f"(contact area, mm^2)", contact >= FIRST_LAYER_MIN_AREA_MM2, contact,
+                        FIRST_LAYER_MIN_AREA_MM2))
     dlo, dhi = _design_bbox(mesh, scale_mm)
     b = np.asarray(man.bounding_box(), float)
     blo, bhi = b[:3], b[3:]
@@ -56,3 +62,24 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
     checks.append(Check(f"bounding box equals the design's within {h:.4g} mm (largest excursion, mm)",
                         excursion <= tol.SOLID_BBOX_ATOL_MM, excursion, tol.SOLID_BBOX_ATOL_MM))
     return checks
+
+
+def first_layer_contact(man, nozzle_mm):
+    """The first layer's contact with the bed, mm^2: the cross-section of ``man`` at half
+    :data:`~cko.fabrication.solid.options.FIRST_LAYER_MM` above its lowest point (where a slicer slices the
+    first layer), opened by a disc of diameter ``nozzle_mm`` (the parts narrower than one extrusion, where
+    no slicer extrudes, removed).
+
+    Examples
+    --------
+    >>> import manifold3d as m3
+    >>> round(first_layer_contact(m3.Manifold.cube((10.0, 4.0, 3.0)), 0.4), 1)   # a 10 x 4 mm foot, corners rounded
+    39.9
+    >>> round(first_layer_contact(m3.Manifold.sphere(1.0, 32), 0.4), 2)          # a ball of 1 mm touches in a dot
+    0.55
+    """
+    z = float(man.bounding_box()[2]) + FIRST_LAYER_MM / 2
+    r = nozzle_mm / 2
+    section = man.slice(z)
+    opened = section.offset(-r, m3.JoinType.Round).offset(r, m3.JoinType.Round)
+    return float(opened.area())
