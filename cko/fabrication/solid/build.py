@@ -587,7 +587,11 @@ def solid_checks(solid: Solid, mesh: FacetMesh, scale_mm=None) -> list:
         disjoint truss joints, inside the end cuts), relative violation;
         shell and hinged: volume equal to the Monte-Carlo quadrature of the
         parts' union within ``max(SOLID_VOLUME_RTOL, 6 x its standard-error
-        bound)``; bounding box equal to the design's scaled bounding box to
+        bound)``; the thinnest printed feature at least ``MIN_FEATURE_NOZZLES``
+        nozzle widths (:func:`~cko.fabrication.solid.verify.printed_feature`); the
+        first layer's contact with the bed at least ``FIRST_LAYER_MIN_AREA_MM2``
+        (:func:`~cko.fabrication.solid.verify.first_layer_contact`); bounding box
+        equal to the design's scaled bounding box to
         ``h`` plus ``SOLID_BBOX_ATOL_MM``, value the largest excursion outside
         ``[design - h, design]`` (low faces) and ``[design, design + h]``
         (high faces), mm, with ``h`` the half thickness (shell), ``hypot(t/2,

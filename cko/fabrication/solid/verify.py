@@ -11,7 +11,7 @@ from ... import tolerances as tol
 from ...check import Check
 from ..points import unique_rows
 from .facets import _design_bbox
-from .options import FIRST_LAYER_MIN_AREA_MM2, FIRST_LAYER_MM
+from .options import FIRST_LAYER_MIN_AREA_MM2, FIRST_LAYER_MM, MIN_FEATURE_NOZZLES
 from .volume import _VOLUME_SAMPLES_PILOT, _union_volume_quadrature, samples_for_tolerance
 
 
@@ -49,6 +49,9 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
         vtol = max(tol.SOLID_VOLUME_RTOL, 6 * se / est)
         checks.append(Check("volume equals the quadrature of the parts' union (relative error)",
                             err <= vtol, err, vtol))
+    feature, least = printed_feature(solid.options), MIN_FEATURE_NOZZLES * solid.options.nozzle_mm
+    checks.append(Check(f"thinnest printed feature at least {MIN_FEATURE_NOZZLES} nozzle widths ({least:g} mm; "
+                        f"thinnest, mm)", feature >= least * (1 - tol.NOZZLE_WIDTH_RTOL), feature, least))
     contact = first_layer_contact(man, solid.options.nozzle_mm)
     checks.append(Check(f"first layer ({FIRST_LAYER_MM:g} mm) holds to the bed: contact at least "
                         f"{FIRST_LAYER_MIN_AREA_MM2:g} mm^2 where a nozzle of {solid.options.nozzle_mm:g} mm extrudes "
@@ -62,6 +65,14 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
     checks.append(Check(f"bounding box equals the design's within {h:.4g} mm (largest excursion, mm)",
                         excursion <= tol.SOLID_BBOX_ATOL_MM, excursion, tol.SOLID_BBOX_ATOL_MM))
     return checks
+
+
+def printed_feature(options):
+    """The thinnest printed feature of a solid with ``options`` (radii resolved), mm: the panel thickness
+    (shell), the thinner of panel and web (hinged), the bars' diameter (truss)."""
+    if options.mode == "truss":
+        return 2 * options.bar_radius_mm
+    return options.thickness_mm if options.mode == "shell" else min(options.thickness_mm, options.web_mm)
 
 
 def first_layer_contact(man, nozzle_mm):
