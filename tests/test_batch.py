@@ -85,6 +85,17 @@ def test_fabricate_then_a_refused_request_removes_what_the_first_run_made(tmp_pa
         assert "is too large" in svg_texts(d / picture) and f"no {picture[:-4]} preview" in svg_texts(d / picture)
 
 
+def test_outputs_not_asked_for_get_placeholders_saying_so(tmp_path):
+    d = tmp_path / "vase"
+    solve_entry(SURFACE, d)
+    made = fabricate_entry(d, scale_mm=10.0, solid="none", outputs="dxf,fold")
+    assert made["status"] == "ok" and made["files"] == ["crease_pattern.dxf", "pattern.fold", "vase.fold"]
+    assert sorted(p.name for p in d.iterdir()) == ["crease_pattern.dxf", "design.json", "fabrication.json",
+                                                   "model.svg", "pattern.fold", "pattern.svg", "vase.fold"]
+    for picture in ("pattern.svg", "model.svg"):
+        assert "not among the outputs asked for" in svg_texts(d / picture)
+
+
 def test_a_design_not_made_is_skipped_with_placeholders(tmp_path):
     d = tmp_path / "tall"
     solve_entry({**SURFACE, "name": "tall", "surface": {"radius": "1", "z": [0, 10]}}, d)

@@ -277,6 +277,20 @@ def _unstamped(data):
     return [b"*" if (i >= 2 and lines[i - 2] in _STAMPED) or stamp.match(x) else x for i, x in enumerate(lines)]
 
 
+def _line_coordinates_rounded(lines):
+    """The file's lines (as :func:`_unstamped` gives them) with every LINE entity's coordinates (group codes
+    10, 20, 11, 21) written with 10 decimals, as cko's writer writes them; and how many were rewritten."""
+    out, entity, count = list(lines), None, 0
+    for i in range(0, len(out) - 1, 2):
+        code = out[i].strip()
+        if code == b"0":
+            entity = out[i + 1]
+        elif entity == b"LINE" and code in (b"10", b"20", b"11", b"21"):
+            out[i + 1] = b"%.10f" % float(out[i + 1])
+            count += 1
+    return out, count
+
+
 @pytest.mark.parametrize("crease", ["line", "perforated"])
 def test_the_file_is_byte_for_byte_what_ezdxf_writes_entity_by_entity(strips, tmp_path, crease):
     options = DxfOptions(crease=crease)
@@ -285,8 +299,11 @@ def test_the_file_is_byte_for_byte_what_ezdxf_writes_entity_by_entity(strips, tm
         _ezdxf_reference(strips, sheet, options, title, tmp_path / "ref.dxf")
         write_dxf(strips, tmp_path / "cp.dxf", sheet=sheet, options=options, title=title)
         got, want = (tmp_path / "cp.dxf").read_bytes(), (tmp_path / "ref.dxf").read_bytes()
-        assert _unstamped(got) == _unstamped(want)
-        assert sum(x != y for x, y in zip(got.split(b"\n"), want.split(b"\n"))) <= 8      # only the stamps differ
+        # every byte ezdxf writes, but the crease lines' coordinates: 10 decimals, not ezdxf's shortest repr
+        (mine, n_mine), (theirs, n_theirs) = (_line_coordinates_rounded(_unstamped(x)) for x in (got, want))
+        lines = got.count(b"\n  0\nLINE\n")
+        assert mine == theirs and n_mine == n_theirs == 4 * lines == 4 * want.count(b"\n  0\nLINE\n") > 0
+        assert sum(x != y for x, y in zip(got.split(b"\n"), want.split(b"\n"))) <= 8 + n_mine     # the stamps, the coordinates
 
 
 def test_the_bulk_parse_reads_what_ezdxf_reads(strips, tmp_path):

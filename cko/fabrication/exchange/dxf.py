@@ -17,9 +17,11 @@ raised.
 
 Speed (a perforated 20 x 40 design has some 200 000 cuts): the document,
 its outlines and title are ezdxf's, but the crease LINEs and the TEXT labels
-are written as text in one piece, exactly as ezdxf writes them (the same
-bytes: :data:`_LINE_ENTITY`, :data:`_TEXT_ENTITY`), in the place and with the
-handles ezdxf would give them; the re-read cuts those entities out with a
+are written as text in one piece, as ezdxf writes them (:data:`_LINE_ENTITY`,
+:data:`_TEXT_ENTITY`: the same bytes, but the LINEs' coordinates written
+with :data:`_LINE_DECIMALS` decimals instead of every digit, which formats
+and parses in half the time), in the place and with the handles ezdxf would
+give them; the re-read cuts those entities out with a
 regular expression each and leaves the rest of the file, one entity of each
 kind included as a cross-check, to ezdxf's strict reader
 (:func:`_read_dxf`).  The checks are array operations over the segments.
@@ -498,13 +500,21 @@ def _extent_check(doc, sheet_mm, points, atol):
 
 
 #: One LINE entity of DXF R2010 as ezdxf writes it with explicit layer, colour, linetype CONTINUOUS and
-#: lineweight 0: handle (hex), owner handle, layer, ACI colour, start x, y and end x, y (shortest repr).
+#: lineweight 0: handle (hex), owner handle, layer, ACI colour, start x, y and end x, y (``%r``: ezdxf's
+#: shortest repr; the bulk writer formats them with :data:`_LINE_DECIMALS` decimals instead).
 _LINE_ENTITY = ("  0\nLINE\n  5\n%X\n330\n%s\n100\nAcDbEntity\n  8\n%s\n  6\nCONTINUOUS\n 62\n%d\n370\n0\n"
                 "100\nAcDbLine\n 10\n%r\n 20\n%r\n 30\n0.0\n 11\n%r\n 21\n%r\n 31\n0.0\n")
 
 
 #: One TEXT label (NOTES, middle centre) as ezdxf writes it: handle, owner, layer, colour, insert x, y, height,
 #: text, the rotation tag (:data:`_ROTATION`, none at 0), align point x, y.
+#: Decimals of the crease LINEs' coordinates, mm: rounded to 5e-11 mm (the cutter SVG's precision), a crease
+#: re-read keeps its length to 1e-10 mm (DXF_LENGTH_ATOL_MM: 1e-6 mm) and its line to far less than any
+#: laser resolves; ``%.10f`` formats 2.5 times and parses 1.8 times as fast as the shortest repr (400 000
+#: coordinates up to 1700 mm: 0.21 s against 0.54 s, 0.14 s against 0.26 s).
+_LINE_DECIMALS = 10
+_COORDINATE = f"%.{_LINE_DECIMALS}f".__mod__
+
 _TEXT_ENTITY = ("  0\nTEXT\n  5\n%X\n330\n%s\n100\nAcDbEntity\n  8\n%s\n  6\nCONTINUOUS\n 62\n%d\n370\n0\n"
                 "100\nAcDbText\n 10\n%r\n 20\n%r\n 30\n0.0\n 40\n%r\n  1\n%s\n%s 72\n1\n 11\n%r\n 21\n%r\n 31\n0.0\n"
                 "100\nAcDbText\n 73\n2\n")
@@ -533,8 +543,9 @@ def _line_entities(segments, layers, colours, first, owner):
     """The DXF text of LINE ``segments`` (S, 2, 2) mm on ``layers``, handles from ``first`` on.
 
     Entity ``i`` is ``_LINE_ENTITY % (first + i, owner, layer, colour, x0,
-    y0, x1, y1)``, built as one join of the template's text and the fields
-    formatted column by column.
+    y0, x1, y1)`` with the coordinates formatted by :data:`_COORDINATE`,
+    built as one join of the template's text and the fields formatted column
+    by column.
     """
     count = len(segments)
     if not count:
@@ -545,7 +556,7 @@ def _line_entities(segments, layers, colours, first, owner):
     pieces[1::11] = map("%X".__mod__, range(first, first + count))
     pieces[2::11] = [by_layer[name] for name in np.asarray(layers).tolist()]
     for k, column in enumerate(np.reshape(segments, (-1, 4)).T.tolist()):     # x0, y0, x1, y1
-        pieces[3 + 2 * k::11] = map(float.__repr__, column)
+        pieces[3 + 2 * k::11] = map(_COORDINATE, column)
         pieces[4 + 2 * k::11] = [t[5 + k]] * count
     return "".join(pieces)
 

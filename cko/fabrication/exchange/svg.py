@@ -60,8 +60,8 @@ HAIRLINE_MM = 0.0254
 _SVG = "http://www.w3.org/2000/svg"
 _INKSCAPE = "http://www.inkscape.org/namespaces/inkscape"
 #: Decimals of every coordinate, mm: rounded to 5e-11 mm, a crease's length re-read is within 1e-10 mm of the
-#: pattern's (DXF_LENGTH_ATOL_MM: 1e-6 mm) and an outline's area within DXF_AREA_RTOL (1e-9) of it, as in
-#: the DXF, which keeps every digit.
+#: pattern's (DXF_LENGTH_ATOL_MM: 1e-6 mm) and an outline's area within DXF_AREA_RTOL (1e-9) of it, as the
+#: DXF's crease lines (whose outlines keep every digit).
 _DECIMALS = 10
 
 
