@@ -9,10 +9,12 @@ verified) from the facet mesh of the job's state, both write it with
 
 from __future__ import annotations
 
+import io
 import os
 import zipfile
 from importlib.util import find_spec
-from xml.etree import ElementTree
+from xml.parsers import expat
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import trimesh
@@ -28,7 +30,8 @@ from .formats import Written
 __all__ = ["write", "write_3mf", "write_solid", "can_write_3mf"]
 
 def can_write_3mf():
-    """True when trimesh can write 3MF here (its exporter needs lxml and networkx)."""
+    """True when a 3MF can be written and verified here: cko writes it (:func:`_3mf_bytes`), trimesh's reader,
+    which re-reads it, needs lxml and networkx."""
     return find_spec("lxml") is not None and find_spec("networkx") is not None
 
 
@@ -162,14 +165,44 @@ def _float32_mesh(mesh):
     return trimesh.Trimesh(verts[used].astype(np.float64), faces.reshape(-1, 3), process=False)
 
 
+#: The 3MF package's fixed parts (3MF core specification 1.3, Open Packaging Conventions): the content types
+#: and the relationship that names the model part.
+_3MF_CONTENT_TYPES = ('<?xml version="1.0" encoding="UTF-8"?>\n<Types xmlns="http://schemas.openxmlformats.org/'
+                      'package/2006/content-types"><Default Extension="rels" ContentType="application/'
+                      'vnd.openxmlformats-package.relationships+xml"/><Default Extension="model" ContentType='
+                      '"application/vnd.ms-package.3dmanufacturing-3dmodel+xml"/></Types>\n')
+_3MF_RELS = ('<?xml version="1.0" encoding="UTF-8"?>\n<Relationships xmlns="http://schemas.openxmlformats.org/'
+             'package/2006/relationships"><Relationship Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/'
+             '3dmodel" Target="/3D/3dmodel.model" Id="rel0"/></Relationships>\n')
+_3MF_MODEL = "3D/3dmodel.model"
+
+
+def _3mf_bytes(mesh, name):
+    """A 3MF package of ``mesh`` (mm) as one object named ``name``: the content types, the relationship and
+    the model part, whose vertices are written with 9 significant digits (a float32 reads back as itself)
+    and triangles counter-clockwise seen from outside, as the STL's.  Written here, as one format operation
+    per array, in a tenth of trimesh's exporter's time; trimesh reads it back (:func:`_verify_file`)."""
+    v = np.asarray(mesh.vertices, float)
+    f = np.asarray(mesh.faces, np.int64)
+    model = "".join([
+        '<?xml version="1.0" encoding="UTF-8"?>\n<model unit="millimeter" xml:lang="en-US" '
+        'xmlns="http://schemas.microsoft.com/3dmanufacturing/core/2015/02"><resources>',
+        f'<object id="1" name={quoteattr(name)} type="model"><mesh><vertices>',
+        ('<vertex x="%.9g" y="%.9g" z="%.9g"/>' * len(v)) % tuple(v.ravel().tolist()),
+        "</vertices><triangles>",
+        ('<triangle v1="%d" v2="%d" v3="%d"/>' * len(f)) % tuple(f.ravel().tolist()),
+        '</triangles></mesh></object></resources><build><item objectid="1"/></build></model>\n'])
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as z:      # level 1: 3x faster, 10% larger
+        z.writestr("[Content_Types].xml", _3MF_CONTENT_TYPES)
+        z.writestr("_rels/.rels", _3MF_RELS)
+        z.writestr(_3MF_MODEL, model.encode("utf-8"))
+    return out.getvalue()
+
+
 def _write_verified(mesh, bounds, directory, stem, kind, name):
     final = os.path.join(directory, f"{stem}.{kind}")
-    if kind == "3mf":                       # one object, named (trimesh names a bare mesh "geometry_0")
-        scene = trimesh.Scene()
-        scene.add_geometry(mesh, geom_name=name, node_name=name)
-        data = scene.export(file_type=kind)
-    else:
-        data = mesh.export(file_type=kind)
+    data = _3mf_bytes(mesh, name) if kind == "3mf" else mesh.export(file_type=kind)
     with atomic_path(final) as tmp:
         with open(tmp, "wb") as f:
             f.write(data)
@@ -179,9 +212,19 @@ def _write_verified(mesh, bounds, directory, stem, kind, name):
 
 def _3mf_object_names(path):
     """The ``name`` of every ``object`` of a 3MF file's model part (``3D/3dmodel.model``), read with the
-    standard library's zip and XML parsers (None for an object without one)."""
-    with zipfile.ZipFile(path) as z, z.open("3D/3dmodel.model") as f:
-        return [e.get("name") for e in ElementTree.parse(f).iter() if e.tag.rpartition("}")[2] == "object"]
+    standard library's zip and XML (expat) parsers (None for an object without one); only the start tags
+    are looked at, no tree is built."""
+    names = []
+
+    def start(tag, attributes):
+        if tag.rpartition(" ")[2] == "object":                # "namespace object" with namespace_separator
+            names.append(attributes.get("name"))
+
+    parser = expat.ParserCreate(namespace_separator=" ")
+    parser.StartElementHandler = start
+    with zipfile.ZipFile(path) as z, z.open(_3MF_MODEL) as f:
+        parser.ParseFile(f)
+    return names
 
 
 def _verify_file(path, kind, triangles, bounds, object_name=None):
