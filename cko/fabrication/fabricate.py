@@ -75,7 +75,7 @@ from .exchange.dxf import DxfOptions
 from ..errors import FabricationError, VerificationError
 from ..files import (OutputError, directory_lock, output_error, remove_stale_temporaries, work_directory,
                     write_json)
-from .exchange.formats import FORMATS, FabricationJob, Written, default_outputs, is_output_name, parse_outputs
+from .exchange.formats import FORMATS, FabricationJob, Written, is_output_name, parse_outputs
 from ..design.mesh import LazyGeometry
 
 __all__ = ["FabricationOptions", "FabricationResult", "fabricate", "fabricate_design", "DEFAULT_SCALE_MM",
@@ -96,6 +96,22 @@ PAPER_CHOICES = ("A4", "letter")
 
 #: The formats that are a solid's files.
 SOLID_OUTPUTS = ("stl", "3mf")
+
+def parse_paper(text, what="fabrication option"):
+    """The name in :data:`PAPER_CHOICES` of the paper ``text`` (any case, spaces around ignored).
+
+    Raises
+    ------
+    FabricationError
+        ``"<what> 'paper' must be one of A4, letter"``.
+    """
+    from ..inputs import shorten
+
+    name = {k.lower(): k for k in PAPER_CHOICES}.get(text.strip().lower()) if isinstance(text, str) else None
+    if name is None:
+        raise FabricationError(f"{what} 'paper' must be one of {', '.join(PAPER_CHOICES)}, got {shorten(text)}")
+    return name
+
 
 def parse_sheet(text):
     """A sheet size ``(width, height)`` mm from ``"WxH"`` (mm), a name in :data:`SHEETS_MM` or two numbers.
@@ -192,12 +208,7 @@ class FabricationOptions:
                                    f"{shorten(self.state)}")
         if self.outputs is not None:
             object.__setattr__(self, "outputs", parse_outputs(self.outputs))
-        paper = {k.lower(): k for k in PAPER_CHOICES}.get(self.paper.strip().lower()) \
-            if isinstance(self.paper, str) else None
-        if paper is None:
-            raise FabricationError(f"fabrication option 'paper' must be one of {', '.join(PAPER_CHOICES)}, got "
-                                   f"{shorten(self.paper)}")
-        object.__setattr__(self, "paper", paper)
+        object.__setattr__(self, "paper", parse_paper(self.paper))
         if self.solid is not None and (not isinstance(self.solid, str) or self.solid not in SOLID_CHOICES):
             raise FabricationError(f"fabrication option 'solid' must be one of {', '.join(SOLID_CHOICES)}, "
                                    f"got {shorten(self.solid)}")
@@ -354,10 +365,10 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     """
     say = progress or (lambda msg: None)
     scale = DEFAULT_SCALE_MM if options.scale_mm is None else options.scale_mm
-    outputs = default_outputs() if options.outputs is None else options.outputs
+    outputs = parse_outputs(options.outputs)
     solid_mode = _solid_mode(t, developable, options, outputs)
     settings = dict(name=name, scale_mm=scale, states=_states(options.state), options=options,
-                    solid_mode=solid_mode, outputs=outputs, chosen=options.outputs is not None,
+                    solid_mode=solid_mode, outputs=outputs,
                     solid_options=options.solid_options(solid_mode) if solid_mode != "none" else None)
     directory = os.fspath(directory)
     with directory_lock(directory, create=True):

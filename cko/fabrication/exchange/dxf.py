@@ -508,12 +508,18 @@ _LINE_ENTITY = ("  0\nLINE\n  5\n%X\n330\n%s\n100\nAcDbEntity\n  8\n%s\n  6\nCON
 
 #: One TEXT label (NOTES, middle centre) as ezdxf writes it: handle, owner, layer, colour, insert x, y, height,
 #: text, the rotation tag (:data:`_ROTATION`, none at 0), align point x, y.
-#: Decimals of the crease LINEs' coordinates, mm: rounded to 5e-11 mm (the cutter SVG's precision), a crease
+#: Decimals of the crease LINEs' coordinates, mm (and of the cutter SVG's and the PDF's): rounded to 5e-11 mm, a crease
 #: re-read keeps its length to 1e-10 mm (DXF_LENGTH_ATOL_MM: 1e-6 mm) and its line to far less than any
 #: laser resolves; ``%.10f`` formats 2.5 times and parses 1.8 times as fast as the shortest repr (400 000
 #: coordinates up to 1700 mm: 0.21 s against 0.54 s, 0.14 s against 0.26 s).
 _LINE_DECIMALS = 10
 _COORDINATE = f"%.{_LINE_DECIMALS}f".__mod__
+
+
+def coordinates_text(values):
+    """``values`` (any shape, mm) as text with :data:`_LINE_DECIMALS` decimals, elementwise: the coordinates
+    of the crease lines here, and of every drawing of the cutter SVG and the print-and-fold PDF."""
+    return np.char.mod(f"%.{_LINE_DECIMALS}f", np.asarray(values, float))
 
 _TEXT_ENTITY = ("  0\nTEXT\n  5\n%X\n330\n%s\n100\nAcDbEntity\n  8\n%s\n  6\nCONTINUOUS\n 62\n%d\n370\n0\n"
                 "100\nAcDbText\n 10\n%r\n 20\n%r\n 30\n0.0\n 40\n%r\n  1\n%s\n%s 72\n1\n 11\n%r\n 21\n%r\n 31\n0.0\n"

@@ -68,9 +68,8 @@ class FabricationJob:
     solid_options : cko.fabrication.solid.SolidOptions or None
         The solid's options (``None``: no solid is made).
     outputs : tuple of str
-        The formats asked for (names of :data:`FORMATS`).
-    chosen : bool
-        Whether the user chose ``outputs`` (a format that cannot be written is then an error, not skipped).
+        The formats asked for (names of :data:`FORMATS`): ``options.outputs`` when the user chose them
+        (then a format that cannot be written is an error, not skipped), else :func:`default_outputs`.
     cache : dict
         What several formats of the job share (the solid of ``stl`` and ``3mf``), made by the first.
 
@@ -87,7 +86,6 @@ class FabricationJob:
     solid_mode: str = "none"
     solid_options: object = None
     outputs: tuple = ()
-    chosen: bool = False
     cache: dict = field(default_factory=dict, compare=False, repr=False)
 
 
@@ -167,7 +165,7 @@ FORMATS = {f.name: f for f in (
 
 def default_outputs():
     """The formats ``cko fabricate`` writes unless told otherwise: every format of :data:`FORMATS` but the
-    print-and-fold PDF (the solid's only when a solid is made, the 3MF only where trimesh can write it)."""
+    print-and-fold PDF (the solid's only when a solid is made, the 3MF only where trimesh can re-read it)."""
     return tuple(name for name, f in FORMATS.items() if f.default)
 
 

@@ -34,7 +34,7 @@ per page and a cross-reference table.  A page's content is a block in page
 millimetres (``k 0 0 k 0 0 cm``, ``k = 72 / 25.4``) for the band, then the
 drawing: clipped to the drawing area (``re W n``) and moved by ``1 0 0 1 dx dy
 cm`` so that its coordinates are the sheet's millimetres, written to
-:data:`_DECIMALS` decimals, the same text on every page that draws them.  Only
+:func:`~cko.fabrication.exchange.dxf.coordinates_text` (10 decimals), the same text on every page that draws them.  Only
 the outlines, creases and labels whose bounding box meets the page's tile are
 drawn.
 
@@ -76,10 +76,9 @@ from ... import tolerances as tol
 from ...check import Check, tagged
 from ...errors import FabricationError, VerificationError
 from ...files import atomic_path
-from ...inputs import shorten
-from ..fabricate import PAPER_CHOICES, SHEETS_MM
+from ..fabricate import PAPER_CHOICES, SHEETS_MM, parse_paper
 from ..labels import label_boxes
-from .dxf import DxfOptions, crease_segments, drawing_checks, require_verified, sheet_content
+from .dxf import DxfOptions, coordinates_text, crease_segments, drawing_checks, require_verified, sheet_content
 from .formats import Written
 
 __all__ = ["PAPERS_MM", "STYLES", "PageTile", "PrintPage", "PrintPdf", "print_layout", "print_pdf",
@@ -140,10 +139,6 @@ _TITLE = "cko crease pattern"
 _PRINT_AT = "Print at 100 % (actual size), no fit to page: the squares must measure 10 mm and 1 in."
 _TILED = ("Pages overlap by {:g} mm: lay each page over its neighbour with the circled crosses on each other "
           "(against a window) and the page's edge on the grey line, then tape.")
-#: Decimals of the drawing's coordinates, mm: rounded to 5e-11 mm, a crease's length re-read is within 1e-10 mm
-#: of the pattern's (DXF_LENGTH_ATOL_MM: 1e-6 mm) and an outline's area within DXF_AREA_RTOL (1e-9), as in the
-#: cutter SVG.
-_DECIMALS = 10
 #: Helvetica's advance widths (1/1000 em) of the characters 32..126 in WinAnsiEncoding (Adobe's AFM, with
 #: quotesingle and grave at 39 and 96); other characters are taken as 556.
 _HELVETICA = [int(w) for w in (
@@ -158,12 +153,9 @@ _KAPPA = 4.0 / 3.0 * (math.sqrt(2.0) - 1.0)
 
 
 def _paper(paper):
-    """``(name, (width, height) mm portrait)`` of a paper name of :data:`PAPERS_MM` (any case)."""
-    names = {k.lower(): k for k in PAPERS_MM}
-    name = names.get(paper.strip().lower()) if isinstance(paper, str) else None
-    if name is None:
-        raise FabricationError(f"print PDF option 'paper' must be one of {', '.join(PAPERS_MM)}, got "
-                               f"{shorten(paper)}")
+    """``(name, (width, height) mm portrait)`` of a paper name of :data:`PAPERS_MM` (any case,
+    :func:`~cko.fabrication.fabricate.parse_paper`)."""
+    name = parse_paper(paper, "print PDF option")
     return name, PAPERS_MM[name]
 
 
@@ -276,10 +268,6 @@ def _fmt(x):
     return np.format_float_positional(float(x), unique=True, trim="-")
 
 
-def _num(values):
-    return np.char.mod(f"%.{_DECIMALS}f", np.asarray(values, float))
-
-
 def _stroke_style(name):
     """The operators that set style ``name`` of :data:`STYLES` (user units mm)."""
     s = STYLES[name]
@@ -289,13 +277,13 @@ def _stroke_style(name):
 
 def _lines(segments):
     """Path operators ``x0 y0 m x1 y1 l`` of segments ``(S, 2, 2)``, mm, one subpath each."""
-    x = _num(np.reshape(segments, (-1, 4)))
+    x = coordinates_text(np.reshape(segments, (-1, 4)))
     return "\n".join(x[:, 0] + " " + x[:, 1] + " m " + x[:, 2] + " " + x[:, 3] + " l") + "\n" if len(x) else ""
 
 
 def _ring(ring):
     """Path operators of a closed ring ``(k, 2)`` (its last point the first's, as shapely's)."""
-    x = _num(np.asarray(ring, float)[:-1])
+    x = coordinates_text(np.asarray(ring, float)[:-1])
     pts = x[:, 0] + " " + x[:, 1]
     return pts[0] + " m " + " l ".join(pts[1:]) + " l h\n"
 
@@ -428,7 +416,7 @@ def _mark(centre):
     r, k, arm = MARK_RADIUS_MM, _KAPPA * MARK_RADIUS_MM, 1.4 * MARK_RADIUS_MM
     around = np.array([(r, 0), (r, k), (k, r), (0, r), (-k, r), (-r, k), (-r, 0), (-r, -k), (-k, -r), (0, -r),
                        (k, -r), (r, -k), (r, 0)], float)
-    x = _num(np.asarray(centre, float) + around)
+    x = coordinates_text(np.asarray(centre, float) + around)
     p = x[:, 0] + " " + x[:, 1]
     curves = " ".join(f"{p[i]} {p[i + 1]} {p[i + 2]} c" for i in range(1, 13, 3))
     cx, cy = (float(v) for v in centre)

@@ -54,7 +54,7 @@ def write_3mf(job, directory):
     verified as :func:`write`'s STL.  Where trimesh cannot write 3MF (:func:`can_write_3mf`), nothing when
     the 3MF is a default output, and a :class:`~cko.errors.FabricationError` when the user asked for it."""
     if not can_write_3mf():
-        if job.chosen:
+        if job.options.outputs is not None:                 # asked for, not a default
             raise FabricationError("fabrication option 'outputs': 3mf needs the Python packages lxml and "
                                    "networkx, which are not installed")
         return Written([], [])

@@ -46,8 +46,8 @@ from ezdxf.colors import aci2rgb
 from ... import tolerances as tol
 from ...check import Check
 from ...files import atomic_path
-from .dxf import (DxfOptions, check_cuttable, crease_segments, drawing_checks, require_verified, sheet_content,
-                  write_sheets)
+from .dxf import (DxfOptions, check_cuttable, coordinates_text, crease_segments, drawing_checks, require_verified,
+                  sheet_content, write_sheets)
 from .formats import Written
 
 __all__ = ["cutter_svg", "write_cutter_svg", "read_cutter_svg", "write", "LAYERS", "HAIRLINE_MM"]
@@ -59,10 +59,6 @@ LAYERS = ("CUT", "MOUNTAIN", "VALLEY", "NOTES")
 HAIRLINE_MM = 0.0254
 _SVG = "http://www.w3.org/2000/svg"
 _INKSCAPE = "http://www.inkscape.org/namespaces/inkscape"
-#: Decimals of every coordinate, mm: rounded to 5e-11 mm, a crease's length re-read is within 1e-10 mm of the
-#: pattern's (DXF_LENGTH_ATOL_MM: 1e-6 mm) and an outline's area within DXF_AREA_RTOL (1e-9) of it, as the
-#: DXF's crease lines (whose outlines keep every digit).
-_DECIMALS = 10
 
 
 def _colour(aci):
@@ -71,17 +67,13 @@ def _colour(aci):
     return f"#{r:02x}{g:02x}{b:02x}"
 
 
-def _num(values):
-    return np.char.mod(f"%.{_DECIMALS}f", np.asarray(values, float))
-
-
 def _subpaths(segments, H):
     """Path data ``M x0 y0 L x1 y1`` per segment ``(S, 2, 2)`` (sheet mm, y up), y turned down."""
     s = np.asarray(segments, float).reshape(-1, 4).copy()
     if not len(s):
         return ""
     s[:, 1], s[:, 3] = H - s[:, 1], H - s[:, 3]
-    x = _num(s)
+    x = coordinates_text(s)
     return "".join("M" + x[:, 0] + " " + x[:, 1] + "L" + x[:, 2] + " " + x[:, 3])
 
 
@@ -89,7 +81,7 @@ def _closed_path(ring, H):
     """Path data of a closed ring ``(k, 2)`` (its last point the first's, as shapely's), y turned down."""
     p = np.asarray(ring, float)[:-1].copy()
     p[:, 1] = H - p[:, 1]
-    x = _num(p)
+    x = coordinates_text(p)
     return "M" + " L".join(x[:, 0] + " " + x[:, 1]) + " Z"
 
 

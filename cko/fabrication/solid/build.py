@@ -27,7 +27,7 @@ from .facets import _corner_cuts, _end_slab, _facets, _vertex_joint_points
 from .hinged import _hinged_insets, _hinged_keep, _hinged_parts, _inset_triangles
 from .manifolds import _hull, _hulls, _sphere, _trim, _union
 from .options import (MIN_FEATURE_NOZZLES, MIN_PANEL_SCALE, MIN_PRINTABLE_MM, PANEL_OVERHANG, Solid,
-                      SolidOptions, _round)
+                      SolidOptions, _round, wide_enough)
 from .truss import _bar, _bar_circles, _bar_frames, _truss_manifold, _truss_radii
 from .verify import _checks
 from .volume import _part_groups
@@ -98,7 +98,7 @@ def _plan(mesh, scale_mm, options):
 def _require_nozzles(name, value, opt):
     """Refuse a printed feature ``name`` (mm) thinner than :data:`MIN_FEATURE_NOZZLES` nozzle widths."""
     least = MIN_FEATURE_NOZZLES * opt.nozzle_mm
-    if value < least * (1 - tol.NOZZLE_WIDTH_RTOL):
+    if not wide_enough(value, opt.nozzle_mm):
         raise FabricationError(f"solid option '{name}' = {value:g} mm is thinner than {MIN_FEATURE_NOZZLES} nozzle "
                                f"widths ({least:g} mm at nozzle_mm = {opt.nozzle_mm:g}), which a slicer breaks up: "
                                f"use {name} >= {least:g}")
@@ -109,7 +109,7 @@ def _require_bar_nozzles(rb, opt, scale_mm):
     option's, or the default limited by the design's clearances, which grow with the scale (then say which
     scale allows them)."""
     least = MIN_FEATURE_NOZZLES * opt.nozzle_mm / 2
-    if rb >= least * (1 - tol.NOZZLE_WIDTH_RTOL):
+    if wide_enough(2 * rb, opt.nozzle_mm):
         return
     if opt.bar_radius_mm is not None:
         raise FabricationError(f"solid option 'bar_radius_mm' = {rb:g} mm makes bars thinner than "

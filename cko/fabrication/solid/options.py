@@ -214,6 +214,12 @@ class Solid:
         return int(self.manifold.num_tri())
 
 
+def wide_enough(width_mm, nozzle_mm):
+    """Whether a printed feature ``width_mm`` across is at least :data:`MIN_FEATURE_NOZZLES` nozzle widths
+    (to :data:`~cko.tolerances.NOZZLE_WIDTH_RTOL`: a default at the limit passes)."""
+    return width_mm >= MIN_FEATURE_NOZZLES * nozzle_mm * (1 - tol.NOZZLE_WIDTH_RTOL)
+
+
 def _round(x, direction, digits=4):
     """``x > 0`` to ``digits`` significant digits, rounded down (``math.floor``) or up (``math.ceil``) and a
     little further, so that the printed number is on the safe side of ``x``."""

@@ -11,7 +11,7 @@ from ... import tolerances as tol
 from ...check import Check
 from ..points import unique_rows
 from .facets import _design_bbox
-from .options import FIRST_LAYER_MIN_AREA_MM2, FIRST_LAYER_MM, MIN_FEATURE_NOZZLES
+from .options import FIRST_LAYER_MIN_AREA_MM2, FIRST_LAYER_MM, MIN_FEATURE_NOZZLES, wide_enough
 from .volume import _VOLUME_SAMPLES_PILOT, _union_volume_quadrature, samples_for_tolerance
 
 
@@ -51,7 +51,7 @@ def _checks(solid, mesh, scale_mm, plan, volume_lower):
                             err <= vtol, err, vtol))
     feature, least = printed_feature(solid.options), MIN_FEATURE_NOZZLES * solid.options.nozzle_mm
     checks.append(Check(f"thinnest printed feature at least {MIN_FEATURE_NOZZLES} nozzle widths ({least:g} mm; "
-                        f"thinnest, mm)", feature >= least * (1 - tol.NOZZLE_WIDTH_RTOL), feature, least))
+                        f"thinnest, mm)", wide_enough(feature, solid.options.nozzle_mm), feature, least))
     contact = first_layer_contact(man, solid.options.nozzle_mm)
     checks.append(Check(f"first layer ({FIRST_LAYER_MM:g} mm) holds to the bed: contact at least "
                         f"{FIRST_LAYER_MIN_AREA_MM2:g} mm^2 where a nozzle of {solid.options.nozzle_mm:g} mm extrudes "
