@@ -153,6 +153,10 @@ TOLERANCES = {
     "SOLID_SKIN_CROSSING_RTOL": Tolerance(1e-3, RELATIVE, None, "two skin edges of facet prisms cross, of the "
                                           "prisms' half thickness"),
     "SOLID_RELATIVE_PRECISION": Tolerance(1e-12, RELATIVE, None, "precision of every manifold3d part, of its size"),
+    "SOLID_SYMMETRY_RTOL": Tolerance(1e-9, RELATIVE, None, "a solid's parts are n-fold symmetric, and a vertex lies "
+                                     "in a wedge's half-plane, of the design's extent"),
+    "SOLID_SEAM_SNAP_ATOL_MM": Tolerance(1e-6, ABSOLUTE, "mm", "two seam vertices of a wedge's copies are one (at "
+                                         "most a quarter of the shortest seam edge)"),
     "SOLID_THICKNESS_CLEARANCE_FRACTION": Tolerance(0.9, RELATIVE, None, "largest shell or hinged thickness, of the "
                                                     "touching thickness"),
     "SOLID_DESIGN_CONTACT_RTOL": Tolerance(1e-9, RELATIVE, None, "parts that touch at zero thickness are the "
@@ -507,6 +511,19 @@ SOLID_SKIN_CROSSING_RTOL = TOLERANCES["SOLID_SKIN_CROSSING_RTOL"].value
 #: inverted slivers (separate bodies of volume -4e-6 mm^3).  Every part is an
 #: exact polytope computed in double precision, so double precision is right.
 SOLID_RELATIVE_PRECISION = TOLERANCES["SOLID_RELATIVE_PRECISION"].value
+
+#: An n-fold symmetric solid is built from one wedge (:mod:`cko.fabrication.solid.wedge`) when its parts
+#: are invariant under the rotation by ``2 pi / n`` to this fraction of the design's extent (0.1 nm on a
+#: 100 mm design; the solver's rings are symmetric to rounding, ~1e-16), and a vertex of the wedge's
+#: solid within it of a half-plane lies in the cut face there (measured: cut vertices within 1.2e-13 mm of
+#: the half-plane on a 20 x 40 design, every other vertex at least 7.6e-4 mm away).
+SOLID_SYMMETRY_RTOL = TOLERANCES["SOLID_SYMMETRY_RTOL"].value
+
+#: Seam vertices of two consecutive wedge copies are one vertex within this distance (and a quarter of the
+#: shortest seam edge): the two loops are one polygon up to rounding, measured at most 3.1e-10 mm apart on
+#: random bistable designs and 8e-13 mm on the benchmark designs, while distinct seam vertices were at
+#: least 3.7e-3 mm apart (2 x 10^3 margin on each side; a snap of 1e-14 mm leaves vertices unmatched).
+SOLID_SEAM_SNAP_ATOL_MM = TOLERANCES["SOLID_SEAM_SNAP_ATOL_MM"].value
 
 
 # ------------------------------------------------------------------ length range

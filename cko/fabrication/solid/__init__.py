@@ -31,6 +31,7 @@ Submodules, one job each:
 * :mod:`~cko.fabrication.solid.manifolds`: checked manifold3d operations (hulls, union, end cut);
 * :mod:`~cko.fabrication.solid.hinged`: the hinged panels and webs (the 3D gap across a folded crease);
 * :mod:`~cko.fabrication.solid.truss`: truss clearances and radii, bars, and the stitched stars;
+* :mod:`~cko.fabrication.solid.wedge`: the shell or hinged wall of an n-fold symmetric design from one wedge;
 * :mod:`~cko.fabrication.solid.volume`: the Monte-Carlo volume of a union of convex parts;
 * :mod:`~cko.fabrication.solid.verify`: the checks of a built solid;
 * :mod:`~cko.fabrication.solid.build`: :func:`make_solid`, :func:`solid_parts`, :func:`resolve_options`,

@@ -31,6 +31,7 @@ from .options import (MIN_FEATURE_NOZZLES, MIN_PANEL_SCALE, MIN_PRINTABLE_MM, PA
 from .truss import _bar, _bar_circles, _bar_frames, _truss_manifold, _truss_radii
 from .verify import _checks
 from .volume import _part_groups
+from .wedge import WedgeFailed, symmetry_order, wedge_solid
 
 
 @dataclass(frozen=True)
@@ -533,18 +534,18 @@ def make_solid(mesh: FacetMesh, *, scale_mm, options: SolidOptions = SolidOption
     scale_mm = float(scale_mm)
     if opt.mode in ("shell", "hinged"):
         parts = _parts(plan, mesh, scale_mm)
-        union = _union(parts["panels"] + parts.get("webs", []) + parts["joints"], f"{opt.mode} union")
-        manifold = _trim(union, plan.slab, f"{opt.mode} solid cut to its end rings")
+        manifold, construction = _wall(plan, parts, np.asarray(mesh.vertices, float) * scale_mm, opt.mode)
         lower = _volume_lower_bound(plan, parts)
     else:
         V = np.asarray(mesh.vertices, float) * scale_mm
         manifold = _trim(_truss_manifold(V, np.asarray(mesh.edges), opt.bar_radius_mm, opt.joint_radius_mm,
                                          opt.segments), plan.slab, "truss cut to its end rings (a flat foot)")
         lower = _volume_lower_bound(plan, {"joints": V})
+        construction = "stars or union"
     out = manifold.to_mesh64()
     tm = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3].copy(), np.asarray(out.tri_verts).astype(np.int64),
                          process=False)
-    solid = Solid(manifold, tm, opt.mode, plan.expected_genus, [], 0.0, opt, scale_mm)
+    solid = Solid(manifold, tm, opt.mode, plan.expected_genus, [], 0.0, opt, scale_mm, construction)
     solid.checks = _checks(solid, mesh, scale_mm, plan, lower)
     failed = [c for c in solid.checks if not c.passed]
     if failed:
@@ -553,6 +554,30 @@ def make_solid(mesh: FacetMesh, *, scale_mm, options: SolidOptions = SolidOption
                                 + _hint(opt.mode, failed))
     solid.seconds = time.perf_counter() - t0
     return solid
+
+
+def _part_points(plan):
+    """The point sets of the shell's or hinged wall's parts, in :func:`_parts`' order: prisms (corner-cut
+    ones as cut), then joints."""
+    prisms = list(np.concatenate([plan.bottom, plan.top], axis=1))
+    for i, p in plan.cut.items():
+        prisms[i] = np.asarray(p, float)
+    return prisms + [np.asarray(p, float) for p in plan.joints]
+
+
+def _wall(plan, parts, vertices, mode):
+    """The shell's or hinged wall's solid cut to its end rings, and how it was built: from one wedge where
+    the parts are n-fold symmetric (:mod:`~cko.fabrication.solid.wedge`, about 9 x faster on 20 x 40
+    designs), else (or where the wedge construction fails) the union of every part."""
+    points = _part_points(plan)
+    n = symmetry_order(points, vertices)
+    if n >= 3:
+        try:
+            return wedge_solid(points, n, plan.slab, f"{mode} solid"), f"{n} copies of one wedge ({n}-fold symmetry)"
+        except WedgeFailed:
+            pass
+    union = _union(parts["panels"] + parts.get("webs", []) + parts["joints"], f"{mode} union")
+    return _trim(union, plan.slab, f"{mode} solid cut to its end rings"), "union of every part"
 
 
 def _hint(mode, failed):

@@ -189,6 +189,10 @@ class Solid:
         The options, with the truss radii resolved to numbers.
     scale_mm : float
         Millimetres per design unit.
+    construction : str
+        How it was built: shell and hinged ``"n copies of one wedge (n-fold symmetry)"``
+        (:mod:`~cko.fabrication.solid.wedge`) or ``"union of every part"``; truss ``"stars or union"``
+        (:mod:`~cko.fabrication.solid.truss`).
     """
 
     manifold: m3.Manifold
@@ -199,6 +203,7 @@ class Solid:
     seconds: float = 0.0
     options: SolidOptions = field(default_factory=SolidOptions)
     scale_mm: float = 1.0
+    construction: str = "union of every part"
 
     @property
     def volume(self):
