@@ -620,6 +620,41 @@ def test_the_3mf_object_is_named_after_the_design(tmp_path):
     assert [e.get("name") for e in root.iter() if e.tag.endswith("}object")] == ["bilayer"]
 
 
+@pytest.mark.parametrize("damage", ["renamed", "unnamed", "doubled"])
+def test_the_3mf_re_read_refuses_an_object_not_named_after_the_design(tmp_path, damage):
+    """The written 3MF's re-read (trimesh's reader) refuses an object renamed, without its name, or a second
+    object (a named check of its own, naming what it found)."""
+    import re
+    import zipfile
+
+    from cko.fabrication.exchange.stl import _verify_file
+
+    solid, _ = solid_of("energy-bilayer", "shell")
+    write_solid(solid, tmp_path, name="vase", kinds=("3mf",))
+    path = tmp_path / "model.3mf"
+    bounds = np.asarray(solid.mesh.bounds)
+    checks = _verify_file(str(path), "3mf", len(solid.mesh.faces), bounds, "vase")
+    assert [c.name for c in checks if "named after" in c.name]
+    with zipfile.ZipFile(path) as z:
+        parts = {n: z.read(n) for n in z.namelist()}
+    model = parts["3D/3dmodel.model"].decode()
+    if damage == "renamed":
+        model = model.replace('name="vase"', 'name="other"')
+    elif damage == "unnamed":
+        model = model.replace(' name="vase"', "")
+    else:
+        obj = re.search(r"<object .*?</object>", model, re.S).group(0)
+        model = model.replace(obj, obj + obj.replace('id="1"', 'id="2"')).replace(
+            '<item objectid="1"/>', '<item objectid="1"/><item objectid="2"/>')
+    parts["3D/3dmodel.model"] = model.encode()
+    with zipfile.ZipFile(path, "w") as z:
+        for n, data in parts.items():
+            z.writestr(n, data)
+    triangles = len(solid.mesh.faces) * (2 if damage == "doubled" else 1)
+    with pytest.raises(VerificationError, match="instead of one named 'vase'"):
+        _verify_file(str(path), "3mf", triangles, bounds, "vase")
+
+
 # ---------------------------------------------------------------------------- printable: a flat foot, nozzle widths
 def _section_area(tm, z):
     """Area of the cross-section of the trimesh ``tm`` at height ``z``, mm^2 (trimesh and shapely, not manifold3d)."""

@@ -139,3 +139,25 @@ def test_clipped_part_is_the_part_cut_by_the_half_space():
     assert ConvexHull(p).volume == pytest.approx(0.5, rel=1e-12)
     assert W._clip(cube, np.array([0.0, 0.0, 1.0])).shape[0] >= 8     # the cut face's 4 corners and the top 4
     np.testing.assert_array_equal(W._clip(cube + [0, 0, 1.0], np.array([0.0, 0.0, 1.0])), cube + [0, 0, 1.0])
+
+
+@pytest.mark.parametrize("scale", [10.0, 40.0])
+def test_touching_thickness_of_a_symmetric_design_from_one_orbit_of_parts(monkeypatch, scale):
+    """The thickness at which parts that share no vertex touch, tested from one facet and one vertex of each
+    orbit, equals the one tested over every pair (to rounding), on a surface design and a random bistable
+    one; without symmetry every pair is tested."""
+    from cko.fabrication.solid.facets import _facets
+    rng = np.random.default_rng(9003)
+    for mesh in (facet_mesh(cko.solve(dict(SURFACE, n=12, layers=8)).tessellation),
+                 facet_mesh(random_tessellation(rng, int(rng.integers(4, 9)), int(rng.integers(1, 5))))):
+        fc, V = _facets(mesh, scale), np.asarray(mesh.vertices) * scale
+        args = (fc.normal, V, np.asarray(mesh.faces), np.asarray(mesh.edges), fc.P, 1e9)
+        calls = []
+        real = B._touching_below
+        monkeypatch.setattr(B, "_touching_below", lambda *a: calls.append(len(a[-1][0])) or real(*a))
+        some, _ = B._touching_thickness(*args)
+        monkeypatch.setattr(B, "symmetry_order", lambda points, vertices: 1)
+        every, _ = B._touching_thickness(*args)
+        monkeypatch.undo()
+        assert math.isfinite(every) and abs(some - every) <= 1e-12 * every
+        assert calls[0] * W.symmetry_order(list(fc.P), V) == len(fc.P) and calls[-1] == len(fc.P)

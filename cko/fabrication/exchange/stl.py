@@ -13,7 +13,6 @@ import io
 import os
 import zipfile
 from importlib.util import find_spec
-from xml.parsers import expat
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -210,21 +209,10 @@ def _write_verified(mesh, bounds, directory, stem, kind, name):
     return Written([final], checks)
 
 
-def _3mf_object_names(path):
-    """The ``name`` of every ``object`` of a 3MF file's model part (``3D/3dmodel.model``), read with the
-    standard library's zip and XML (expat) parsers (None for an object without one); only the start tags
-    are looked at, no tree is built."""
-    names = []
-
-    def start(tag, attributes):
-        if tag.rpartition(" ")[2] == "object":                # "namespace object" with namespace_separator
-            names.append(attributes.get("name"))
-
-    parser = expat.ParserCreate(namespace_separator=" ")
-    parser.StartElementHandler = start
-    with zipfile.ZipFile(path) as z, z.open(_3MF_MODEL) as f:
-        parser.ParseFile(f)
-    return names
+def _load_scene(path, **kwargs):
+    """trimesh's scene of a file (``trimesh.load_scene``, ``trimesh.load(force="scene")`` where it has none)."""
+    load = getattr(trimesh, "load_scene", None)
+    return load(path, **kwargs) if load is not None else trimesh.load(path, force="scene", **kwargs)
 
 
 def _verify_file(path, kind, triangles, bounds, object_name=None):
@@ -233,7 +221,9 @@ def _verify_file(path, kind, triangles, bounds, object_name=None):
 
     Returns the checks (passed); raises VerificationError naming every failed one.
     """
-    back = trimesh.load_mesh(path, file_type=kind, process=False)
+    back = (_load_scene if kind == "3mf" else trimesh.load_mesh)(path, file_type=kind, process=False)
+    # the objects as trimesh's 3MF reader names them: by their ``name`` (made unique), by id without one
+    names = list(back.geometry) if isinstance(back, trimesh.Scene) else [None]
     if isinstance(back, trimesh.Scene):
         back = back.to_geometry() if hasattr(back, "to_geometry") else back.dump(concatenate=True)
     # merge exactly equal corners only: a tolerance could fuse distinct vertices
@@ -250,7 +240,6 @@ def _verify_file(path, kind, triangles, bounds, object_name=None):
     problems = {0: f"{len(back.faces)} triangles instead of {triangles}", 1: "not a closed volume",
                 2: f"bounding box off by {dev:.3g} mm (tolerance {atol:.3g})"}
     if kind == "3mf":
-        names = _3mf_object_names(path)
         named = names == [object_name]
         checks.append(Check(f"{name}: one object, named after the design (0 = yes)", named, 0 if named else 1, 0))
         problems[3] = f"objects {names} instead of one named {object_name!r}"

@@ -31,7 +31,7 @@ from .options import (MIN_FEATURE_NOZZLES, MIN_PANEL_SCALE, MIN_PRINTABLE_MM, PA
 from .truss import _bar, _bar_circles, _bar_frames, _truss_manifold, _truss_radii
 from .verify import _checks
 from .volume import _part_groups
-from .wedge import WedgeFailed, symmetry_order, wedge_solid
+from .wedge import WedgeFailed, first_sector, symmetry_order, wedge_solid
 
 
 @dataclass(frozen=True)
@@ -237,15 +237,22 @@ def _touching_thickness(normal, V, F, E, T, cap):
     inradius = np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1) \
         / np.sum(np.linalg.norm(_edges(T), axis=2), axis=1)
     c = 0.25 * float(np.median(inradius))
+    n = symmetry_order(list(T), V)
+    if n >= 2 and float(np.min(np.hypot(V[:, 0], V[:, 1]))) > 0:
+        # one facet and one vertex of each orbit: every pair of parts is a rotation of one with its first
+        # part among them (the contacts of rotated pairs are equal), so only those are tested
+        reps = (np.flatnonzero(first_sector(T.mean(axis=1), n)), np.flatnonzero(first_sector(V, n)))
+    else:
+        reps = (np.arange(len(T)), np.arange(len(V)))
     while True:
         c = min(c, cap)
-        touch, what = _touching_below(normal, V, F, E, T, c)
+        touch, what = _touching_below(normal, V, F, E, T, c, reps)
         if what is not None or c >= cap:
             return touch, what
         c *= 4
 
 
-def _touching_below(normal, V, F, E, T, cap):
+def _touching_below(normal, V, F, E, T, cap, reps=None):
     """The smallest thickness, mm, at which two parts that share no vertex touch or a part reaches the
     tube's axis, and what touches (inf and None when not below ``cap``).
 
@@ -255,9 +262,11 @@ def _touching_below(normal, V, F, E, T, cap):
     through the vertices' centroid (the design's) and every prism (exact) and joint (a lower bound): a
     union that does not meet the axis keeps the tube's hole.  Contacts closer than
     :data:`~cko.tolerances.SOLID_DESIGN_CONTACT_RTOL` of the design's extent are the design's own (a
-    state folded flat) and set no limit.
+    state folded flat) and set no limit.  ``reps``: the facets and the vertices whose pairs are tested (the
+    first part of each pair; default all): one of each orbit of a symmetric design.
     """
     nv = len(V)
+    rf, rv = reps if reps is not None else (np.arange(len(T)), np.arange(nv))
     eps = tol.SOLID_DESIGN_CONTACT_RTOL * float(np.max(np.ptp(V, axis=0)))
     star = _stars(F, nv)
     used = star[:, 0] >= 0
@@ -282,7 +291,9 @@ def _touching_below(normal, V, F, E, T, cap):
 
     tmin, tmax, an = T.min(axis=1), T.max(axis=1), np.abs(normal)
     # prisms of facets that share no vertex
-    for i, j in _box_pairs(tmin - an * best[0], tmax + an * best[0]):
+    lo, hi = tmin - an * best[0], tmax + an * best[0]
+    for i, j in _box_pairs(lo, hi, lo[rf], hi[rf]):
+        i = rf[i]
         apart = ~(F[i][:, :, None] == F[j][:, None, :]).any(axis=(1, 2))
         i, j = i[apart], j[apart]
         near = _prisms_within(T[i], normal[i], T[j], normal[j], best[0])
@@ -294,7 +305,8 @@ def _touching_below(normal, V, F, E, T, cap):
     keys = np.unique(np.concatenate([E[:, 0] * nv + E[:, 1], E[:, 1] * nv + E[:, 0],
                                      np.arange(nv) * (nv + 1)]).astype(np.int64))
     jr = np.max(np.abs(Nv), axis=1)                                 # the joints' half boxes per unit tau
-    for v, g in _box_pairs(tmin - an * best[0], tmax + an * best[0], V - jr * best[0], V + jr * best[0]):
+    for v, g in _box_pairs(lo, hi, (V - jr * best[0])[rv], (V + jr * best[0])[rv]):
+        v = rv[v]
         live = used[v] & ~np.isin(v[:, None].astype(np.int64) * nv + F[g], keys).any(axis=1)
         v, g = v[live], g[live]
         keep(_joint_contact(V[v], Nv[v], T[g], normal[g]),

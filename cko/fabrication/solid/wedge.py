@@ -108,6 +108,27 @@ def symmetry_order(points, vertices):
     return n
 
 
+def first_sector(points, n):
+    """Which of the points ``(k, 3)`` (mm) lie in one sector ``theta0 <= theta < theta0 + 2 pi / n`` about the z
+    axis (boolean ``(k,)``), ``theta0`` in the middle of the widest gap between their angles modulo the
+    sector: of points that are ``n``-fold symmetric, exactly one of each orbit (a representative).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = 2 * np.pi * np.arange(8) / 8 + 0.1
+    >>> first_sector(np.stack([np.cos(a), np.sin(a), np.zeros(8)], axis=1), 4).sum()     # 2 orbits of 4
+    2
+    """
+    step = 2 * math.pi / n
+    a = np.arctan2(points[:, 1], points[:, 0]) % step
+    s = np.sort(a)
+    gaps = np.diff(np.concatenate([s, [s[0] + step]]))
+    g = int(np.argmax(gaps))
+    theta0 = (s[g] + gaps[g] / 2) % step
+    return ((np.arctan2(points[:, 1], points[:, 0]) - theta0) % (2 * math.pi)) < step
+
+
 def _angular_intervals(X):
     """``(start, length, margin)`` of each padded point set ``X (P, L, 3)``: its angular interval about the
     z axis, ``[start, start + length]`` (rad), and by how much its largest angular gap exceeds ``pi`` (a
