@@ -222,10 +222,11 @@ def test_fabricate_builds_each_geometry_once(monkeypatch, tmp_path, surface):
     # one union per piece's outline (nesting, checks, DXF, preview share it), one per DXF check of what it re-read
     pieces = calls.results["crease pattern"][0].pieces
     assert calls.count["polygon union"] <= len(pieces) + sum(n.startswith("crease_pattern") for n in names)
-    # the solid: built once, its plan and each convex part once (the volume check reuses the plan's parts)
+    # the solid: built once, its plan once (the volume check reuses the plan's parts), at most one hull per
+    # convex part (from one wedge of the symmetric design: only the parts that meet it, clipped)
     assert calls.count["solid"] == 1
-    for label in ("hull", "convex hull (qhull)"):
-        assert calls.count[label] == reference[label], label
+    assert calls.count["convex hull (qhull)"] == reference["convex hull (qhull)"]
+    assert 0 < calls.count["hull"] < reference["hull"]
 
 
 def test_make_solid_builds_its_plan_and_parts_once(monkeypatch, surface):
@@ -234,8 +235,15 @@ def test_make_solid_builds_its_plan_and_parts_once(monkeypatch, surface):
     calls = _counting(monkeypatch)
     solid = cko.fabrication.solid.make_solid(mesh, scale_mm=5.0, options=SolidOptions(mode="shell"))
     assert all(c.passed for c in solid.checks)
-    assert calls.count["hull"] == reference["hull"] > 0
+    assert solid.construction == "8 copies of one wedge (8-fold symmetry)"
+    assert 0 < calls.count["hull"] < reference["hull"]           # the parts that meet the wedge, clipped
     assert calls.count["convex hull (qhull)"] == reference["convex hull (qhull)"] > 0
+    # without the symmetry: the union of every part, each part's hull once
+    calls = _counting(monkeypatch)
+    monkeypatch.setattr(cko.fabrication.solid.build, "symmetry_order", lambda points, vertices: 1)
+    solid = cko.fabrication.solid.make_solid(mesh, scale_mm=5.0, options=SolidOptions(mode="shell"))
+    assert solid.construction == "union of every part" and all(c.passed for c in solid.checks)
+    assert calls.count["hull"] == reference["hull"] > 0
 
 
 def test_outline_built_once_per_piece(monkeypatch, surface):

@@ -424,13 +424,14 @@ def _check_hinged_thickness(fc, V, mesh, scale_mm, opt):
                            f"gap or a larger scale fits thicker panels)")
 
 
-def _volume_lower_bound(plan, parts):
+def _volume_lower_bound(plan, parts=None):
     """A rigorous lower bound on the union's volume, mm^3: disjoint parts inside it.
 
     Hinged: the panels (pairwise at least the gap apart), cut to the slab;
     truss: the joints (``2 r_j`` below the shortest edge and the clearances
     of :func:`_truss_radii`), cut to the slab; shell: the largest panel cut
-    to the slab.
+    to the slab (built: the largest whole panel, area times thickness, where one is whole -- no corner cut,
+    inside the slab --, without a boolean).
     """
     opt = plan.options
     if opt.mode == "truss":                 # the joints cut by the end planes (the flat foot) count as cut
@@ -443,9 +444,28 @@ def _volume_lower_bound(plan, parts):
         whole = float(sphere.volume()) * int(np.sum(~cut))
         return whole + sum(_trim(sphere.translate(tuple(v)), plan.slab, "joint cut to the end rings").volume()
                            for v in np.asarray(parts["joints"], float)[cut])
+    if parts is None and opt.mode == "shell":
+        # a right prism of a facet's area and the thickness, where it is whole (no corner cut, inside the slab)
+        X = np.concatenate([plan.bottom[:plan.n_panels], plan.top[:plan.n_panels]], axis=1)
+        z0, z1 = plan.slab if plan.slab is not None else (-math.inf, math.inf)
+        whole = (X[:, :, 2].min(axis=1) >= z0) & (X[:, :, 2].max(axis=1) <= z1)
+        whole[list(plan.cut)] = False
+        T = plan.bottom[:plan.n_panels]
+        area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+        best = float(np.max(area[whole], initial=0.0)) * opt.thickness_mm
+        if best > 0:
+            return best
+        return max(_trim(p, plan.slab, "panel").volume() for p in _panel_hulls(plan, np.flatnonzero(~whole)))
+    panels = parts["panels"] if parts is not None else _panel_hulls(plan, range(plan.n_panels))
     # only the panels reaching past an end plane are cut (a cut copy of any other is the panel itself)
-    cut = [_trim(p, plan.slab, "panel").volume() if _crosses(p, plan.slab) else p.volume() for p in parts["panels"]]
+    cut = [_trim(p, plan.slab, "panel").volume() if _crosses(p, plan.slab) else p.volume() for p in panels]
     return float(np.sum(cut)) if opt.mode == "hinged" else float(np.max(cut))
+
+
+def _panel_hulls(plan, which):
+    """The hulls of the panels ``which`` (indices), corner cuts applied."""
+    pts = np.concatenate([plan.bottom, plan.top], axis=1)
+    return [_hull(plan.cut[i] if i in plan.cut else pts[i], f"panel {i}") for i in which]
 
 
 def _crosses(man, slab):
@@ -545,9 +565,8 @@ def make_solid(mesh: FacetMesh, *, scale_mm, options: SolidOptions = SolidOption
     opt = plan.options
     scale_mm = float(scale_mm)
     if opt.mode in ("shell", "hinged"):
-        parts = _parts(plan, mesh, scale_mm)
-        manifold, construction = _wall(plan, parts, np.asarray(mesh.vertices, float) * scale_mm, opt.mode)
-        lower = _volume_lower_bound(plan, parts)
+        manifold, construction = _wall(plan, mesh, scale_mm, opt.mode)
+        lower = _volume_lower_bound(plan)
     else:
         V = np.asarray(mesh.vertices, float) * scale_mm
         manifold = _trim(_truss_manifold(V, np.asarray(mesh.edges), opt.bar_radius_mm, opt.joint_radius_mm,
@@ -577,17 +596,18 @@ def _part_points(plan):
     return prisms + [np.asarray(p, float) for p in plan.joints]
 
 
-def _wall(plan, parts, vertices, mode):
+def _wall(plan, mesh, scale_mm, mode):
     """The shell's or hinged wall's solid cut to its end rings, and how it was built: from one wedge where
     the parts are n-fold symmetric (:mod:`~cko.fabrication.solid.wedge`, about 9 x faster on 20 x 40
     designs), else (or where the wedge construction fails) the union of every part."""
     points = _part_points(plan)
-    n = symmetry_order(points, vertices)
+    n = symmetry_order(points, np.asarray(mesh.vertices, float) * scale_mm)
     if n >= 3:
         try:
             return wedge_solid(points, n, plan.slab, f"{mode} solid"), f"{n} copies of one wedge ({n}-fold symmetry)"
         except WedgeFailed:
             pass
+    parts = _parts(plan, mesh, scale_mm)
     union = _union(parts["panels"] + parts.get("webs", []) + parts["joints"], f"{mode} union")
     return _trim(union, plan.slab, f"{mode} solid cut to its end rings"), "union of every part"
 
