@@ -153,6 +153,8 @@ TOLERANCES = {
     "SOLID_SKIN_CROSSING_RTOL": Tolerance(1e-3, RELATIVE, None, "two skin edges of facet prisms cross, of the "
                                           "prisms' half thickness"),
     "SOLID_RELATIVE_PRECISION": Tolerance(1e-12, RELATIVE, None, "precision of every manifold3d part, of its size"),
+    "SOLID_QUADRATURE_PRETEST_RTOL": Tolerance(1e-9, RELATIVE, None, "a quadrature sample is dropped before the "
+                                               "exact test when outside a face plane by more, of |n.x| + |offset|"),
     "SOLID_SYMMETRY_RTOL": Tolerance(1e-9, RELATIVE, None, "a solid's parts are n-fold symmetric, and a vertex lies "
                                      "in a wedge's half-plane, of the design's extent"),
     "SOLID_SEAM_SNAP_ATOL_MM": Tolerance(1e-6, ABSOLUTE, "mm", "two seam vertices of a wedge's copies are one (at "
@@ -511,6 +513,13 @@ SOLID_SKIN_CROSSING_RTOL = TOLERANCES["SOLID_SKIN_CROSSING_RTOL"].value
 #: inverted slivers (separate bodies of volume -4e-6 mm^3).  Every part is an
 #: exact polytope computed in double precision, so double precision is right.
 SOLID_RELATIVE_PRECISION = TOLERANCES["SOLID_RELATIVE_PRECISION"].value
+
+#: The volume quadrature's pre-test (:func:`~cko.fabrication.solid.volume._containing_counts`) drops a sample
+#: outside one of a part's face planes by more than this fraction of a bound on ``|n . x| + |offset|``
+#: (~1e-15 rounding between the pre-test's products and the exact test's einsum; 1e-9 leaves six orders of
+#: margin), so a dropped sample always fails the exact test: the counts stay bitwise those of testing every
+#: sample (tests/test_solid.py; with a margin of 0 the samples on shared faces are counted differently).
+SOLID_QUADRATURE_PRETEST_RTOL = TOLERANCES["SOLID_QUADRATURE_PRETEST_RTOL"].value
 
 #: An n-fold symmetric solid is built from one wedge (:mod:`cko.fabrication.solid.wedge`) when its parts
 #: are invariant under the rotation by ``2 pi / n`` to this fraction of the design's extent (0.1 nm on a

@@ -34,7 +34,8 @@ from cko.fabrication.solid import (
 )
 from cko.fabrication.exchange.stl import can_write_3mf, write_solid
 from cko.fabrication.solid.truss import _bar_frames, _truss_flat, _truss_stars
-from cko.fabrication.solid.volume import (_VOLUME_SAMPLES, _VOLUME_SAMPLES_PILOT, _hulls_of, _prismatoids,
+from cko.fabrication.solid.volume import (_VOLUME_SAMPLES, _VOLUME_SAMPLES_PILOT, _containing_counts, _hulls_of,
+                                         _overlapping_boxes, _prismatoids, _sample_parts, _slab_ranges,
                                          _union_volume_quadrature, samples_for_tolerance)
 
 PAPER = {
@@ -470,6 +471,67 @@ def test_the_pilot_sized_quadrature_keeps_the_checks_tolerance_and_meets_the_exa
         if n < _VOLUME_SAMPLES:                                  # sized: the bound fits the tolerance
             assert 6 * se / est <= tol.SOLID_VOLUME_RTOL, (count, n)
         assert abs(est - exact) <= 6 * se and abs(est - exact) <= max(tol.SOLID_VOLUME_RTOL, 6 * se / est) * exact
+
+
+def test_containing_counts_equal_testing_every_sample_of_every_candidate_pair():
+    """_containing_counts visits only the samples in one axis slab of each candidate box (_slab_ranges, sorted
+    ranges) and drops those outside a plane by a rounding margin: its counts equal, bitwise, those of testing
+    every sample of every candidate pair against the box and all half-spaces, with samples on shared faces,
+    edges and corners (coordinates equal to box bounds)."""
+    rng = np.random.default_rng(3)
+    rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    # prisms tiling a 4 x 4 x 2 grid of unit cubes (two per cube, faces shared exactly), rotated; random ones
+    ij = np.array([(i, j, h) for i in range(4) for j in range(4) for h in range(2)], float)
+    tri = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[1, 1, 0], [0, 1, 0], [1, 0, 0]]], float)
+    bottom = (ij[:, None, None] + tri[None]).reshape(-1, 3, 3)
+    bottom, top = bottom @ rot.T, (bottom + [0, 0, 1]) @ rot.T
+    rb = rng.uniform(0, 4, (20, 1, 3)) + rng.normal(0, 1, (20, 3, 3))
+    normal = np.cross(rb[:, 1] - rb[:, 0], rb[:, 2] - rb[:, 0])
+    normal = normal / np.linalg.norm(normal, axis=1)[:, None] * rng.uniform(0.2, 1, (20, 1))
+    bottom, top = np.concatenate([bottom, rb - normal[:, None]]), np.concatenate([top, rb + normal[:, None]])
+    clouds = [rng.uniform(0, 4, (1, 3)) + rng.normal(0, 0.7, (9, 3)) for _ in range(8)]
+    clouds += [np.array([[1, 1, 0], [3, 1, 0], [1, 3, 0], [1, 1, 2], [3, 3, 2]], float) @ rot.T]   # grid corners
+    groups = [_prismatoids(bottom, top), _hulls_of(clouds)]
+    base = np.cumsum([0] + [len(g.volumes) for g in groups])
+    G = base[-1]
+    n_i = rng.integers(8, 40, G)
+    pts, lo, hi = _sample_parts(groups, base, n_i, rng)
+    # and every part's corners and edge midpoints: on the faces, edges and corners of its neighbours
+    own = np.repeat(np.arange(G), n_i)
+    corners = np.concatenate([g.tets[g.tet_volumes > 0].reshape(-1, 3) for g in groups])
+    whose = np.concatenate([np.repeat(np.arange(b0, b1), 4 * (g.tet_volumes > 0).sum(axis=1))
+                            for g, b0, b1 in zip(groups, base[:-1], base[1:])])
+    mid = (corners + np.roll(corners, 1, axis=0)) / 2
+    extra = np.concatenate([corners, mid[np.r_[False, whose[1:] == whose[:-1]]]])
+    extra_own = np.concatenate([whose, whose[1:][whose[1:] == whose[:-1]]])
+    o = np.argsort(np.concatenate([own, extra_own]), kind="stable")
+    pts, n_i = np.concatenate([pts, extra])[o], n_i + np.bincount(extra_own, minlength=G)
+    pi, pj = _overlapping_boxes(lo, hi)
+    # the slabs: exactly the samples of pi inside pj's box along the axis taken
+    start = np.cumsum(n_i) - n_i
+    order, axis, first, count = _slab_ranges(np.repeat(np.arange(G), n_i), pts, lo, hi, pi, pj)
+    for q in range(len(pi)):
+        s = np.arange(start[pi[q]], start[pi[q]] + n_i[pi[q]])
+        a, x = axis[q], pts[s, axis[q]]
+        want = s[(x >= lo[pj[q], a]) & (x <= hi[pj[q], a])]
+        assert np.array_equal(np.sort(order[a, first[q]:first[q] + count[q]]), want), q
+    ties = sum(np.isin(pts[:, a], np.concatenate([lo[:, a], hi[:, a]])).sum() for a in range(3))
+    assert ties > 100                                       # coordinates equal to box bounds
+    # the counts: every sample of every candidate pair tested
+    reps = n_i[pi]
+    s = np.repeat(start[pi], reps) + np.arange(reps.sum()) - np.repeat(np.cumsum(reps) - reps, reps)
+    j = np.repeat(pj, reps)
+    ref = np.ones(len(pts))
+    on_face = 0
+    for gi, g in enumerate(groups):
+        m = (j >= base[gi]) & (j < base[gi + 1])
+        x, part = pts[s[m]], j[m] - base[gi]
+        d = np.einsum("spx,sx->sp", g.normals[part], x)
+        inside = np.all(d <= g.offsets[part], axis=1) & np.all((x >= lo[j[m]]) & (x <= hi[j[m]]), axis=1)
+        on_face += int(np.sum(np.any(np.abs(d - g.offsets[part]) <= tol.SOLID_DESIGN_CONTACT_RTOL, axis=1) & inside))
+        np.add.at(ref, s[m][inside], 1.0)
+    assert on_face > 100 and ref.max() >= 4                 # samples on shared faces, and deep overlaps
+    assert np.array_equal(_containing_counts(groups, base, n_i, pts, lo, hi, pi, pj), ref)
 
 
 # ---------------------------------------------------------------------------- files

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from ... import tolerances as tol
 from .boxes import _box_pairs
 
 #: Samples of the volume quadrature (:func:`_union_volume_quadrature`): with
@@ -165,27 +166,150 @@ def _overlapping_boxes(lo, hi):
     return np.concatenate([i, j]), np.concatenate([j, i])
 
 
+def _axis_orders(owner, pts):
+    """The samples sorted by (owner, ``x_a``) along each axis ``a``, with integer keys for exact range searches.
+
+    Parameters
+    ----------
+    owner : (S,) int
+        The part of each sample.
+    pts : (S, 3) float
+        The samples, mm.
+
+    Returns
+    -------
+    order : (3, S) int
+        ``order[a]``: the samples sorted by (owner, ``x_a``).
+    key : (3, S) int64
+        ``owner * S + rank`` of ``order[a]``'s samples (increasing), ``rank`` a sample's place among all
+        samples sorted by ``x_a``.
+    value : (3, S) float
+        Every sample's ``x_a``, sorted, mm: ``x_a >= v`` iff ``rank >= searchsorted(value[a], v, "left")``
+        and ``x_a <= v`` iff ``rank < searchsorted(value[a], v, "right")``.
+    """
+    S = len(pts)
+    order, key, value = np.empty((3, S), np.intp), np.empty((3, S), np.int64), np.empty((3, S))
+    for a in range(3):
+        by_value = np.argsort(pts[:, a], kind="stable")
+        rank = np.empty(S, np.int64)
+        rank[by_value] = np.arange(S)
+        k = owner.astype(np.int64) * S + rank                   # unique
+        order[a] = np.argsort(k)
+        key[a], value[a] = k[order[a]], pts[by_value, a]
+    return order, key, value
+
+
+def _slab_ranges(owner, pts, lo, hi, pi, pj):
+    """For each candidate pair, an axis ``a`` and the samples of part ``pi`` inside part ``pj``'s box along
+    it (``lo[pj, a] <= x_a <= hi[pj, a]``, exact comparisons): a range of a sort of the samples.
+
+    The axis is the one along which the two boxes overlap least, as a fraction of ``pi``'s box (an
+    estimate of the fewest samples; the ranges are exact whichever axis is taken).
+
+    Parameters
+    ----------
+    owner : (S,) int
+        The part of each sample.
+    pts : (S, 3) float
+        The samples, mm.
+    lo, hi : (G, 3) float
+        The parts' bounding boxes, mm.
+    pi, pj : (Q,) int
+        Candidate pairs: the samples of part ``pi[q]`` are tested against part ``pj[q]``.
+
+    Returns
+    -------
+    order : (3, S) int
+        ``order[a]``: the samples sorted by (owner, ``x_a``) (:func:`_axis_orders`).
+    axis, first, count : (Q,) int
+        The samples of pair ``q`` inside ``pj[q]``'s box along ``axis[q]`` are
+        ``order[axis[q], first[q]:first[q] + count[q]]``.
+    """
+    order, key, value = _axis_orders(owner, pts)
+    share = np.empty((3, len(pi)))
+    with np.errstate(divide="ignore", invalid="ignore"):    # a flat box: any axis is exact
+        for a in range(3):
+            l, h = lo[:, a], hi[:, a]
+            share[a] = (np.minimum(h[pi], h[pj]) - np.maximum(l[pi], l[pj])) / (h[pi] - l[pi])
+    axis = np.argmin(share, axis=0)
+    first, count = np.empty(len(pi), np.intp), np.empty(len(pi), np.intp)
+    S = len(pts)
+    for a in range(3):
+        q = np.flatnonzero(axis == a)
+        block = pi[q].astype(np.int64) * S
+        f = np.searchsorted(key[a], block + np.searchsorted(value[a], lo[:, a], side="left")[pj[q]])
+        first[q] = f
+        count[q] = np.searchsorted(key[a], block + np.searchsorted(value[a], hi[:, a], side="right")[pj[q]]) - f
+    return order, axis, first, count
+
+
 def _containing_counts(groups, base, n_i, pts, lo, hi, pi, pj):
     """``k(x)`` of every sample: the number of parts containing it (its own, and each part ``pj`` of a
-    candidate pair whose half-spaces all hold it), in chunks of about a million sample-part pairs."""
-    start = np.cumsum(n_i) - n_i
+    candidate pair whose bounding box and half-spaces all hold it).
+
+    For each pair only the samples of ``pi`` inside ``pj``'s box along one axis are visited
+    (:func:`_slab_ranges`), in chunks of about a million sample-part pairs.  Each face plane of ``pj`` in
+    turn drops the samples outside it by more than a margin, :data:`~cko.tolerances.SOLID_QUADRATURE_PRETEST_RTOL`
+    of a bound of ``|normal . x| + |offset|`` (far above the ~1e-15 of it by which rounding can move
+    ``normal . x - offset``: such a sample fails the exact test whatever the rounding); the box along the other two
+    axes and the exact test (every half-space, as one ``einsum``) decide the few left.  Every sample-part
+    pair dropped on the way fails the box or the exact test, so ``k`` is the count of testing every sample
+    of ``pi`` against ``pj``'s box and half-spaces, bitwise.
+
+    Parameters
+    ----------
+    groups : list of _Convex
+    base : (len(groups) + 1,) int
+        First part of each group.
+    n_i : (G,) int
+        Samples per part.
+    pts : (S, 3) float
+        The samples, part by part, mm.
+    lo, hi : (G, 3) float
+        The parts' bounding boxes, mm.
+    pi, pj : (Q,) int
+        Candidate pairs (:func:`_overlapping_boxes`).
+
+    Returns
+    -------
+    k : (S,) float
+        Parts containing each sample, at least 1.
+    """
     k = np.ones(len(pts))
-    for gi, g in enumerate(groups):
-        sel = (pj >= base[gi]) & (pj < base[gi + 1])
-        qi, qj = pi[sel], pj[sel] - base[gi]
-        reps = n_i[qi]
-        bounds = np.concatenate([[0], np.cumsum(reps)])
-        chunk = 1_000_000                                     # sample-part pairs per step (~100 MB)
-        p = 0
-        while p < len(qi):
-            q = max(int(np.searchsorted(bounds, bounds[p] + chunk, side="right")) - 1, p + 1)
-            r = reps[p:q]
-            s_idx = np.repeat(start[qi[p:q]], r) + (np.arange(int(r.sum())) - np.repeat(np.cumsum(r) - r, r))
-            part = np.repeat(qj[p:q], r)
-            x = pts[s_idx]
-            near = np.all((x >= lo[part + base[gi]]) & (x <= hi[part + base[gi]]), axis=1)   # cheap first cut
-            s_idx, part, x = s_idx[near], part[near], x[near]
-            inside = np.all(np.einsum("spx,sx->sp", g.normals[part], x) <= g.offsets[part], axis=1)
-            np.add.at(k, s_idx[inside], 1.0)
-            p = q
+    if not len(pi):
+        return k
+    order, axis, first, count = _slab_ranges(np.repeat(np.arange(len(n_i)), n_i), pts, lo, hi, pi, pj)
+    extent = max(np.max(np.abs(lo)), np.max(np.abs(hi)))          # bounds |x_c| of every sample, mm
+    terms = max(3 * extent * max(np.max(np.abs(g.normals)) for g in groups) +
+                max(np.max(np.abs(g.offsets)) for g in groups), extent)  # bounds |normal . x| + |offset|
+    margin = tol.SOLID_QUADRATURE_PRETEST_RTOL * float(terms)
+    group = np.searchsorted(base, pj, side="right") - 1
+    chunk = 1_000_000                                         # sample-part pairs per step
+    for a in range(3):
+        x_a = [np.ascontiguousarray(pts[order[a], c]) for c in range(3)]    # the samples in the order of axis a
+        others = [c for c in range(3) if c != a]
+        for gi, g in enumerate(groups):
+            sel = np.flatnonzero((group == gi) & (axis == a) & (count > 0))
+            reps = count[sel]
+            bounds = np.concatenate([[0], np.cumsum(reps)])
+            planes = [(g.normals[:, p, 0], g.normals[:, p, 1], g.normals[:, p, 2], g.offsets[:, p])
+                      for p in range(g.normals.shape[1])]
+            p = 0
+            while p < len(sel):
+                q = max(int(np.searchsorted(bounds, bounds[p] + chunk, side="right")) - 1, p + 1)
+                r = reps[p:q]
+                pos = np.repeat(first[sel[p:q]] - (bounds[p:q] - bounds[p]), r) + np.arange(int(bounds[q] - bounds[p]))
+                part = np.repeat(pj[sel[p:q]] - base[gi], r)
+                x, y, z = (x_a[c][pos] for c in range(3))
+                for nx, ny, nz, off in planes:                 # certainly outside a plane: dropped
+                    keep = x * nx[part] + y * ny[part] + z * nz[part] - off[part] <= margin
+                    pos, part, x, y, z = pos[keep], part[keep], x[keep], y[keep], z[keep]
+                for c in others:                               # the box along the other axes
+                    v = x_a[c][pos]
+                    keep = (v >= lo[part + base[gi], c]) & (v <= hi[part + base[gi], c])
+                    pos, part = pos[keep], part[keep]
+                s_idx = order[a, pos]
+                inside = np.all(np.einsum("spx,sx->sp", g.normals[part], pts[s_idx]) <= g.offsets[part], axis=1)
+                np.add.at(k, s_idx[inside], 1.0)
+                p = q
     return k
