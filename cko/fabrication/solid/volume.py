@@ -208,10 +208,8 @@ def _slab_ranges(owner, pts, lo, hi, pi, pj):
 
     Parameters
     ----------
-    owner : (S,) int
-        The part of each sample.
-    pts : (S, 3) float
-        The samples, mm.
+    owner, pts
+        As :func:`_axis_orders`.
     lo, hi : (G, 3) float
         The parts' bounding boxes, mm.
     pi, pj : (Q,) int
