@@ -161,3 +161,28 @@ def test_touching_thickness_of_a_symmetric_design_from_one_orbit_of_parts(monkey
         monkeypatch.undo()
         assert math.isfinite(every) and abs(some - every) <= 1e-12 * every
         assert calls[0] * W.symmetry_order(list(fc.P), V) == len(fc.P) and calls[-1] == len(fc.P)
+
+
+def test_symmetric_joints_hulled_one_orbit_at_a_time_are_the_joints_hulls():
+    """The joints' quadrature hulls from one orbit, rotated (:func:`orbits`), hold the same points as the
+    hulls of every joint: volumes to 1e-9 and, at points near each joint, the same inside/outside verdict
+    (points closer than 1e-9 of the joint to its faces aside); an asymmetric family is hulled one by one."""
+    from cko.fabrication.solid import volume as Vm
+    mesh = facet_mesh(cko.solve(dict(SURFACE, n=12, layers=8)).tessellation)
+    plan = B._plan(mesh, 10.0, SolidOptions(mode="shell"))
+    V = np.asarray(mesh.vertices) * 10.0
+    n, rep, k = W.orbits(plan.joints, V)
+    assert n == 12 and np.unique(rep).size * 12 == len(plan.joints) and np.all(np.bincount(k) == np.unique(rep).size)
+    every, some = Vm._hulls_of(plan.joints), Vm._hulls_of(plan.joints, V)
+    np.testing.assert_allclose(some.volumes, every.volumes, rtol=1e-9)
+    rng = np.random.default_rng(5)
+    for j in rng.choice(len(plan.joints), 20, replace=False):
+        p = plan.joints[j]
+        x = p.mean(axis=0) + (rng.random((500, 3)) - 0.5) * 2 * np.ptp(p, axis=0)
+        depth = [np.min(g.offsets[j] - x @ g.normals[j].T, axis=1) for g in (every, some)]
+        clear = np.abs(depth[0]) > 1e-9 * float(np.max(np.ptp(p, axis=0)))
+        np.testing.assert_array_equal(depth[0][clear] > 0, depth[1][clear] > 0)
+        assert (depth[0] > 0).any() and (depth[0] <= 0).any()
+    moved = list(plan.joints)
+    moved[3] = moved[3] + 1e-6
+    assert W.orbits(moved, V) is None

@@ -77,7 +77,7 @@ def _plan(mesh, scale_mm, options):
         joints = _vertex_joint_points(V, np.asarray(mesh.faces), fc.normal, half)
         slab = _end_slab(mesh, scale_mm)
         first = 0 if opt.mode == "shell" else n_panels            # the facet prisms: shell panels, hinged webs
-        uncut = _part_groups(bottom, top, {}, joints)
+        uncut = _part_groups(bottom, top, {}, joints, V)
         cut = _corner_cuts(bottom, top, np.asarray(mesh.faces), first, half, uncut, slab,
                            tol.SOLID_SKIN_CROSSING_RTOL * half)
         # shared with the volume check; the joints' hulls are the uncut groups' last

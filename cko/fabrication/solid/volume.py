@@ -9,6 +9,7 @@ from scipy.spatial import ConvexHull
 
 from ... import tolerances as tol
 from .boxes import _box_pairs
+from .wedge import _rotation, orbits
 
 #: Samples of the volume quadrature (:func:`_union_volume_quadrature`): with
 #: 2**16 samples allocated by part volume the standard error of the estimate
@@ -66,13 +67,36 @@ def _prismatoids(bottom, top):
     return _Convex(np.where(flip[..., None], -nrm, nrm), np.where(flip, -off, off), T, tv)
 
 
-def _hulls_of(point_sets):
+class _Turned:
+    """A qhull hull rotated about the z axis by ``R`` ``(3, 3)``: its ``equations``, ``points``, ``vertices``
+    and ``simplices`` as :class:`scipy.spatial.ConvexHull`'s (the offsets do not change)."""
+
+    def __init__(self, hull, R):
+        self.points = hull.points @ R.T
+        self.equations = np.concatenate([hull.equations[:, :3] @ R.T, hull.equations[:, 3:]], axis=1)
+        self.vertices, self.simplices = hull.vertices, hull.simplices
+
+
+def _qhulls(point_sets, vertices=None):
+    """qhull's hull of every point set; of an n-fold symmetric family (``vertices`` given, ``(V, 3)`` mm:
+    :func:`~cko.fabrication.solid.wedge.orbits`), of one set of each orbit, the others rotated copies."""
+    orbit = orbits(point_sets, vertices) if vertices is not None and len(point_sets) else None
+    if orbit is None:
+        return [ConvexHull(p) for p in point_sets]
+    n, rep, k = orbit
+    first = {int(r): ConvexHull(point_sets[r]) for r in np.unique(rep)}
+    turns = [_rotation(2 * np.pi * s / n) for s in range(n)]
+    return [first[int(r)] if s == 0 else _Turned(first[int(r)], turns[s]) for r, s in zip(rep, k)]
+
+
+def _hulls_of(point_sets, vertices=None):
     """Convex hulls of point sets (scipy/qhull), padded to a common number of planes and tetrahedra.
 
     Each hull is tiled by the tetrahedra from the mean of its vertices to its facets (qhull's simplices);
-    the padding is the empty half-space ``0 . x <= 1`` and empty tetrahedra, never drawn.
+    the padding is the empty half-space ``0 . x <= 1`` and empty tetrahedra, never drawn.  With the
+    design's ``vertices`` (mm), an n-fold symmetric family is hulled one orbit at a time (:func:`_qhulls`).
     """
-    hulls = [ConvexHull(p) for p in point_sets]
+    hulls = _qhulls(point_sets, vertices)
     G = len(hulls)
     k = np.array([len(h.equations) for h in hulls], np.intp)
     P = int(k.max())
@@ -90,15 +114,16 @@ def _hulls_of(point_sets):
     return _Convex(nrm, off, tets, tv)
 
 
-def _part_groups(bottom, top, cut, joints):
+def _part_groups(bottom, top, cut, joints, vertices=None):
     """The shell's or hinge's parts as quadrature groups: the prismatoids, the prisms with cut corners, the
-    joints (point sets, or their group :func:`_hulls_of` already made)."""
+    joints (point sets, or their group :func:`_hulls_of` already made; hulled one orbit at a time with the
+    design's ``vertices``, mm, where they are symmetric)."""
     plain = np.setdiff1d(np.arange(len(bottom)), list(cut))
     groups = [_prismatoids(bottom[plain], top[plain])] if len(plain) else []
     if cut:
         groups.append(_hulls_of([cut[i] for i in sorted(cut)]))
     if isinstance(joints, _Convex) or joints:
-        groups.append(joints if isinstance(joints, _Convex) else _hulls_of(joints))
+        groups.append(joints if isinstance(joints, _Convex) else _hulls_of(joints, vertices))
     return groups
 
 

@@ -99,13 +99,16 @@ def symmetry_order(points, vertices):
     d, j = cKDTree(centre).query(centre @ R.T)
     if float(d.max()) > eps or np.unique(j).size != len(points) or np.any(size[j] != size):
         return 1
-    Y = X @ R.T
-    for lo in range(0, len(points), 512):            # the point sets pairwise, in blocks of ~1e6 distances
-        a, b = Y[lo:lo + 512], X[j[lo:lo + 512]]
-        dist = np.linalg.norm(a[:, :, None, :] - b[:, None, :, :], axis=3)
-        if max(float(dist.min(axis=2).max()), float(dist.min(axis=1).max())) > eps:
-            return 1
-    return n
+    return n if _same_sets(X @ R.T, X[j], eps) else 1
+
+
+def _same_sets(A, B, eps):
+    """Whether each padded point set ``A[i]`` is ``B[i]`` as a set (``(P, L, 3)`` each), within ``eps``."""
+    for lo in range(0, len(A), 512):                 # pairwise, in blocks of ~1e6 distances
+        dist = np.linalg.norm(A[lo:lo + 512, :, None, :] - B[lo:lo + 512, None, :, :], axis=3)
+        if max(float(dist.min(axis=2).max(initial=0.0)), float(dist.min(axis=1).max(initial=0.0))) > eps:
+            return False
+    return True
 
 
 def first_sector(points, n):
@@ -120,13 +123,41 @@ def first_sector(points, n):
     >>> first_sector(np.stack([np.cos(a), np.sin(a), np.zeros(8)], axis=1), 4).sum()     # 2 orbits of 4
     2
     """
+    return sectors(points, n) == 0
+
+
+def sectors(points, n):
+    """The sector ``0 .. n - 1`` of each point ``(k, 3)`` about the z axis, sector ``s`` the angles
+    ``theta0 + s 2 pi / n <= theta < theta0 + (s + 1) 2 pi / n``, ``theta0`` as :func:`first_sector`'s."""
     step = 2 * math.pi / n
-    a = np.arctan2(points[:, 1], points[:, 0]) % step
-    s = np.sort(a)
+    angle = np.arctan2(points[:, 1], points[:, 0])
+    s = np.sort(angle % step)
     gaps = np.diff(np.concatenate([s, [s[0] + step]]))
     g = int(np.argmax(gaps))
     theta0 = (s[g] + gaps[g] / 2) % step
-    return ((np.arctan2(points[:, 1], points[:, 0]) - theta0) % (2 * math.pi)) < step
+    return np.minimum(((angle - theta0) % (2 * math.pi)) // step, n - 1).astype(np.intp)
+
+
+def orbits(points, vertices):
+    """``(n, rep, k)`` for point sets ``points`` (list of ``(m, 3)`` arrays, mm) that are n-fold symmetric
+    (:func:`symmetry_order`): set ``j`` is set ``rep[j]`` (one of the first sector) rotated ``k[j]`` times by
+    ``2 pi / n``, as a set, to :data:`~cko.tolerances.SOLID_SYMMETRY_RTOL` of the design's extent; None
+    where they are not."""
+    n = symmetry_order(points, vertices)
+    if n < 2:
+        return None
+    X, size = _padded(points)
+    centre = (X.sum(axis=1) - (X.shape[1] - size)[:, None] * X[:, 0]) / size[:, None]
+    k = sectors(centre, n)
+    first = np.flatnonzero(k == 0)
+    back = np.einsum("jxy,jy->jx", np.stack([_rotation(-2 * math.pi * s / n) for s in range(n)])[k], centre)
+    _, r = cKDTree(centre[first]).query(back)
+    rep = first[r]
+    eps = tol.SOLID_SYMMETRY_RTOL * float(np.max(np.ptp(np.asarray(vertices, float), axis=0)))
+    turned = np.einsum("jxy,jpy->jpx", np.stack([_rotation(2 * math.pi * s / n) for s in range(n)])[k], X[rep])
+    if np.any(size[rep] != size) or not _same_sets(turned, X, eps):
+        return None
+    return n, rep, k
 
 
 def _angular_intervals(X):
