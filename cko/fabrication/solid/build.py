@@ -3,9 +3,11 @@
 :func:`make_solid` plans the parts (:func:`_plan`: options checked against the
 design -- the panel thickness against the thickness at which parts that share
 no vertex touch, :func:`_touching_thickness` --, prismatoids and joints, or the
-truss radii), unions them and verifies
-the result (:func:`solid_checks`) before it is returned; a failed check is an
-error (:class:`~cko.errors.VerificationError`).
+truss radii), unions them -- a shell or hinged wall whose parts are n-fold
+symmetric from one wedge (:mod:`~cko.fabrication.solid.wedge`), its contacts
+tested from one orbit of parts -- and verifies the result
+(:func:`solid_checks`) before it is returned; a failed check is an error
+(:class:`~cko.errors.VerificationError`).
 """
 
 from __future__ import annotations
