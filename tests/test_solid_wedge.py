@@ -186,3 +186,16 @@ def test_symmetric_joints_hulled_one_orbit_at_a_time_are_the_joints_hulls():
     moved = list(plan.joints)
     moved[3] = moved[3] + 1e-6
     assert W.orbits(moved, V) is None
+
+
+def test_a_wedge_whose_seams_are_empty_falls_back(monkeypatch):
+    """A wedge solid that does not reach its half-planes (its cut faces made empty here) raises WedgeFailed,
+    not an indexing error, and make_solid builds the union of every part."""
+    mesh = facet_mesh(cko.solve(dict(SURFACE)).tessellation)
+    monkeypatch.setattr(W, "_cut_faces", lambda P, T, theta0, step: (np.zeros(len(P), bool),) * 2
+                        + (np.zeros(len(T), bool),) * 2)
+    plan = B._plan(mesh, 10.0, SolidOptions(mode="shell"))
+    with pytest.raises(W.WedgeFailed, match="boundary loop"):
+        W.wedge_solid(B._part_points(plan), 10, plan.slab, "shell")
+    solid = make_solid(mesh, scale_mm=10.0, options=SolidOptions(mode="shell"))
+    assert solid.construction == "union of every part" and all(c.passed for c in solid.checks)

@@ -43,6 +43,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ... import tolerances as tol
+from ...errors import VerificationError
 from .manifolds import _ok, _precise, _trim, _union
 
 
@@ -310,6 +311,8 @@ def _seam(Q, theta0, step):
     bL = _loop(T, N, cutL, onL, side_keys, onL[se].all(axis=1))
     bR = _loop(T, N, cutR, onR, side_keys, onR[se].all(axis=1))
     vL, vR = np.unique(bL), np.unique(bR)
+    if len(vL) < 3 or len(vR) < 3:
+        raise WedgeFailed("a cut face without a boundary loop")
     radial = [np.array([math.cos(a), math.sin(a), 0.0]) for a in (theta0, theta0 + step)]
     A = np.stack([P[vL] @ radial[0], P[vL, 2]], axis=1)
     B = np.stack([P[vR] @ radial[1], P[vR, 2]], axis=1)
@@ -413,12 +416,17 @@ def wedge_solid(points, n, slab, what):
     if n < 3:
         raise WedgeFailed("a wedge needs n >= 3")
     step = 2 * math.pi / n
-    X, size = _padded(points)
-    theta0 = _wedge_start(X, size, step)
-    Q = _trim(_union(_wedge_pieces(points, n, theta0), f"{what} in one wedge"), slab, f"{what} wedge cut to its ends")
-    interior, seam, tris = _seam(Q, theta0, step)
-    verts, tris = _assemble(interior, seam, tris, theta0, n)
-    man = _precise(m3.Manifold(m3.Mesh64(np.ascontiguousarray(verts), np.ascontiguousarray(tris.astype(np.uint64)))))
-    if man.status() != m3.Error.NoError or man.is_empty():
-        raise WedgeFailed(f"the stitched copies are not a manifold ({man.status().name})")
-    return _ok(man.simplify(0.0), f"{what} (stitched wedges, simplified)")
+    try:
+        X, size = _padded(points)
+        theta0 = _wedge_start(X, size, step)
+        Q = _trim(_union(_wedge_pieces(points, n, theta0), f"{what} in one wedge"), slab,
+                  f"{what} wedge cut to its ends")
+        interior, seam, tris = _seam(Q, theta0, step)
+        verts, tris = _assemble(interior, seam, tris, theta0, n)
+        man = _precise(m3.Manifold(m3.Mesh64(np.ascontiguousarray(verts),
+                                             np.ascontiguousarray(tris.astype(np.uint64)))))
+        if man.status() != m3.Error.NoError or man.is_empty():
+            raise WedgeFailed(f"the stitched copies are not a manifold ({man.status().name})")
+        return _ok(man.simplify(0.0), f"{what} (stitched wedges, simplified)")
+    except (ValueError, IndexError, VerificationError) as exc:     # e.g. empty seams: the union instead
+        raise WedgeFailed(f"{type(exc).__name__}: {exc}") from exc
