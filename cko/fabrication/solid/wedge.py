@@ -121,7 +121,7 @@ def first_sector(points, n):
     --------
     >>> import numpy as np
     >>> a = 2 * np.pi * np.arange(8) / 8 + 0.1
-    >>> first_sector(np.stack([np.cos(a), np.sin(a), np.zeros(8)], axis=1), 4).sum()     # 2 orbits of 4
+    >>> int(first_sector(np.stack([np.cos(a), np.sin(a), np.zeros(8)], axis=1), 4).sum())     # 2 orbits of 4
     2
     """
     return sectors(points, n) == 0
