@@ -61,6 +61,19 @@ def _padded(points):
     return X, size
 
 
+def _centres(X, size):
+    """The mean point ``(P, 3)`` of each padded point set ``X (P, L, 3)`` of ``size (P,)`` points."""
+    return (X.sum(axis=1) - (X.shape[1] - size)[:, None] * X[:, 0]) / size[:, None]
+
+
+def _gap_middle(angles, step):
+    """The angle (rad, modulo ``step``) in the middle of the widest gap between ``angles`` modulo ``step``."""
+    a = np.sort(angles % step)
+    gaps = np.diff(np.concatenate([a, [a[0] + step]]))
+    g = int(np.argmax(gaps))
+    return float((a[g] + gaps[g] / 2) % step)
+
+
 def _rotation(angle):
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -95,8 +108,7 @@ def symmetry_order(points, vertices):
     if float(d.max()) > eps or np.unique(j).size != len(V):
         return 1
     X, size = _padded(points)
-    centre = X.sum(axis=1) - (X.shape[1] - size)[:, None] * X[:, 0]
-    centre /= size[:, None]
+    centre = _centres(X, size)
     d, j = cKDTree(centre).query(centre @ R.T)
     if float(d.max()) > eps or np.unique(j).size != len(points) or np.any(size[j] != size):
         return 1
@@ -132,10 +144,7 @@ def sectors(points, n):
     ``theta0 + s 2 pi / n <= theta < theta0 + (s + 1) 2 pi / n``, ``theta0`` as :func:`first_sector`'s."""
     step = 2 * math.pi / n
     angle = np.arctan2(points[:, 1], points[:, 0])
-    s = np.sort(angle % step)
-    gaps = np.diff(np.concatenate([s, [s[0] + step]]))
-    g = int(np.argmax(gaps))
-    theta0 = (s[g] + gaps[g] / 2) % step
+    theta0 = _gap_middle(angle, step)
     return np.minimum(((angle - theta0) % (2 * math.pi)) // step, n - 1).astype(np.intp)
 
 
@@ -148,7 +157,7 @@ def orbits(points, vertices):
     if n < 2:
         return None
     X, size = _padded(points)
-    centre = (X.sum(axis=1) - (X.shape[1] - size)[:, None] * X[:, 0]) / size[:, None]
+    centre = _centres(X, size)
     k = sectors(centre, n)
     first = np.flatnonzero(k == 0)
     back = np.einsum("jxy,jy->jx", np.stack([_rotation(-2 * math.pi * s / n) for s in range(n)])[k], centre)
@@ -185,19 +194,10 @@ def _clip(p, normal):
     return np.concatenate([a, (a[:, None, :] + w[..., None] * (b[None, :, :] - a[:, None, :])).reshape(-1, 3)])
 
 
-def _wedge_start(X, size, step):
-    """``theta0`` (rad): the middle of the widest gap between the points' angles modulo ``step``."""
-    live = np.arange(X.shape[1])[None, :] < size[:, None]
-    a = np.sort(np.arctan2(X[..., 1], X[..., 0])[live] % step)
-    gaps = np.diff(np.concatenate([a, [a[0] + step]]))
-    g = int(np.argmax(gaps))
-    return float((a[g] + gaps[g] / 2) % step)
-
-
-def _wedge_pieces(points, n, theta0):
-    """The hulls of the parts clipped to the wedge at ``theta0`` (empty pieces left out)."""
+def _wedge_pieces(points, X, n, theta0):
+    """The hulls of the parts ``points`` (padded: ``X``) clipped to the wedge at ``theta0`` (empty pieces
+    left out)."""
     step = 2 * math.pi / n
-    X, _ = _padded(points)
     start, length, margin = _angular_intervals(X)
     if float(margin.min()) <= 0:
         raise WedgeFailed("a part meets the axis")
@@ -417,9 +417,9 @@ def wedge_solid(points, n, slab, what):
         raise WedgeFailed("a wedge needs n >= 3")
     step = 2 * math.pi / n
     try:
-        X, size = _padded(points)
-        theta0 = _wedge_start(X, size, step)
-        Q = _trim(_union(_wedge_pieces(points, n, theta0), f"{what} in one wedge"), slab,
+        X, _ = _padded(points)
+        theta0 = _gap_middle(np.arctan2(X[..., 1], X[..., 0]).ravel(), step)    # padding repeats a point
+        Q = _trim(_union(_wedge_pieces(points, X, n, theta0), f"{what} in one wedge"), slab,
                   f"{what} wedge cut to its ends")
         interior, seam, tris = _seam(Q, theta0, step)
         verts, tris = _assemble(interior, seam, tris, theta0, n)
