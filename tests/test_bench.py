@@ -120,7 +120,9 @@ def test_fabrication_records_verified_outputs(quick):
     steps = {r["method"] for r in rs}
     assert {"crease pattern", "DXF (line creases)", "DXF (perforated creases)", "SVG for cutters (line creases)",
             "PDF print-and-fold (A4, every sheet)", "FOLD",
-            "total: default cko fabricate"} <= steps and any(s.startswith("solid") for s in steps)
+            "total: default cko fabricate", "total: cko fabricate --outputs dxf --crease perforated"} <= steps
+    assert any(s.startswith("solid") for s in steps)
+    assert all(r["extra"]["workers"] >= 1 for r in rs)
     for r in rs:
         if "checks" in r["extra"]:
             assert r["extra"]["checks_passed"] == r["extra"]["checks"] > 0, r["method"]

@@ -212,7 +212,7 @@ def test_fabricate_builds_each_geometry_once(monkeypatch, tmp_path, surface):
     reference = _solid_reference(surface)
     d = _design_dir(tmp_path, surface)
     calls = _counting(monkeypatch)
-    result = fabricate(d, scale_mm=5.0)                     # non-developable: shell solid by default
+    result = fabricate(d, scale_mm=5.0, workers=1)          # non-developable: shell solid by default; one process
     assert result.passed
     names = {os.path.basename(p) for p in result.files}
     assert names >= {"model.stl", "pattern.svg", "model.svg", "pattern.fold"}
@@ -299,7 +299,8 @@ def test_previews_use_only_what_they_are_given(monkeypatch, tmp_path, surface):
 
 def test_fabricate_design_shares_the_deployed_mesh_with_the_solid(monkeypatch, tmp_path, surface):
     calls = _counting(monkeypatch)
-    fabricate_design(surface.tessellation, tmp_path, options=FabricationOptions(scale_mm=5.0, solid="shell"))
+    fabricate_design(surface.tessellation, tmp_path, options=FabricationOptions(scale_mm=5.0, solid="shell"),
+                     workers=1)                              # one process: the counts see every build
     g = _one_run_geometry(calls)
     assert g.builds["facet mesh (deployed)"] == 1 and g.builds["facet mesh (folded)"] == 1
     assert sorted(int(s) for s in calls.states["facet mesh"]) == [1, 2]

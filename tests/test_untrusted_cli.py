@@ -88,6 +88,7 @@ FAB_OPTIONS = {
     "--solid": st.sampled_from(["none", "shell", "truss", "cube"]),
     "--colours": st.sampled_from(["standard", "red-cut", "rainbow", ""]),
     "--state": st.sampled_from(["deployed", "folded", "both"]),
+    "--jobs": st.one_of(NUMBER_TEXTS, st.sampled_from(["1", "2", " 2 "])),
 }
 
 

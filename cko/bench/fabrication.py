@@ -21,7 +21,7 @@ from ..fabrication.crease_pattern import crease_pattern
 from ..design import solve
 from ..fabrication.exchange.dxf import DxfOptions, write_dxf
 from ..errors import FabricationError
-from ..fabrication.fabricate import FabricationOptions, fabricate_design
+from ..fabrication.fabricate import FabricationOptions, default_workers, fabricate_design
 from ..fabrication.exchange.fold import fold_document, write_fold
 from ..fabrication.exchange.pdf import write_print_pdf
 from ..fabrication.exchange.svg import write_cutter_svg
@@ -38,6 +38,8 @@ QUICK_SIZES = ((6, 10),)
 SHEET_MM = (4000.0, 3000.0)
 SCALES_MM = (5.0, 10.0, 20.0, 40.0, 80.0)
 CHECKS = "every file re-read and verified inside the timed step (checks passed / checks)"
+#: The step of the perforated DXF as a user makes it (crease pattern included, sheets shared out over the workers).
+PERFORATED_TOTAL = "total: cko fabricate --outputs dxf --crease perforated"
 
 
 def _spec(m, n, developable):
@@ -108,6 +110,11 @@ def _size(m, n, developable, repeat, out):
     add("total: default cko fabricate", lambda: fabricate_design(t, os.path.join(out, "all"),
                                                                  developable=developable, options=opts),
         lambda r: r.checks)
+    opts = FabricationOptions.from_spec({}, scale_mm=scale, sheet_mm=SHEET_MM, outputs="dxf", crease="perforated")
+    add(PERFORATED_TOTAL, lambda: fabricate_design(t, os.path.join(out, "perforated"), developable=developable,
+                                                   options=opts), lambda r: r.checks)
+    for r in rows:
+        r.extra["workers"] = default_workers() if r.method.startswith("total") else 1
     return rows
 
 
@@ -147,10 +154,13 @@ def _headlines(records):
         big = max(r.sizes["cells"] for r in rs)
         at = [r for r in rs if r.sizes["cells"] == big]
         total = next(r for r in at if r.method.startswith("total"))
+        perforated = next(r for r in at if r.method == PERFORATED_TOTAL)
         slowest = max((r for r in at if not r.method.startswith("total")), key=lambda r: r.seconds)
-        out.append(f"Fabrication, {problem}, {at[0].sizes['m']} x {at[0].sizes['n']}: a default `cko fabricate` "
-                   f"takes {fmt(total.seconds)} s, all files verified; of the outputs timed one by one the slowest "
-                   f"is {slowest.method} ({fmt(slowest.seconds)} s).")
+        out.append(f"Fabrication, {problem}, {at[0].sizes['m']} x {at[0].sizes['n']} at "
+                   f"{fmt(at[0].sizes['scale_mm'])} mm per unit: a default `cko fabricate` takes "
+                   f"{fmt(total.seconds)} s, all files verified ({total.extra['workers']} process(es)), its "
+                   f"perforated DXF (`--outputs dxf --crease perforated`) {fmt(perforated.seconds)} s; of the outputs "
+                   f"timed one by one in one process the slowest is {slowest.method} ({fmt(slowest.seconds)} s).")
     return out
 
 
@@ -171,7 +181,10 @@ def _markdown(records, figures, sizes, repeat):
     lines = ["## Fabrication: seconds per output against design size", "",
              f"Medians of {repeat} run(s), seconds; {CHECKS}.  Scale: the smallest of "
              f"{', '.join(f'{s:g}' for s in SCALES_MM)} mm per unit at which every solid mode fits; sheet "
-             f"{SHEET_MM[0]:g} x {SHEET_MM[1]:g} mm so that no size is refused for the sheet.", ""]
+             f"{SHEET_MM[0]:g} x {SHEET_MM[1]:g} mm so that no size is refused for the sheet.  Each output is "
+             f"timed alone in one process; the totals are `cko fabricate` as a user runs it, with its default "
+             f"{default_workers()} process(es) on this machine (two: the crease pattern and its files are made "
+             f"beside the solid, and without a solid the DXF sheets are shared out).", ""]
     for problem in dict.fromkeys(r.problem for r in records):
         rs = [r for r in records if r.problem == problem]
         steps = list(dict.fromkeys(r.method for r in rs))

@@ -330,7 +330,7 @@ def _run(case, work, inst):
         with atomic_path(os.path.join(work, "design.json")) as tmp, open(tmp, "w") as f:
             json.dump(result.to_dict(), f, indent=1)
     extra = {} if case["sheet_mm"] is None else {"sheet_mm": case["sheet_mm"]}
-    fab = fabricate(work, scale_mm=case["scale_mm"], progress=inst.progress, **extra)
+    fab = fabricate(work, scale_mm=case["scale_mm"], progress=inst.progress, workers=1, **extra)   # one process: profiled
     total = time.perf_counter() - t0
     if inst.unmatched:
         raise RuntimeError(f"cko.bench.profile: fabricate's progress message(s) {inst.unmatched} match no prefix "
@@ -560,7 +560,9 @@ def _markdown(run, stats, png):
     md.append(f"Profiled size: **{where}** layers x cells (figure 8(a) hyperboloid, non-developable), "
               f"fabricated at {case['scale_mm']:g} mm per unit with the default options (line creases, shell "
               f"solid) on a {run.sheet} sheet: `cko.solve(spec)`, `design.json` written as `cko design` writes it, "
-              f"then `cko.fabrication.fabricate.fabricate(dir, scale_mm={case['scale_mm']:g})`. Files made: "
+              f"then `cko.fabrication.fabricate.fabricate(dir, scale_mm={case['scale_mm']:g}, workers=1)` (one "
+              f"process, so that the profile sees every stage; `cko fabricate` on two CPUs makes the solid "
+              f"beside the rest). Files made: "
               f"{', '.join(run.files)}. "
               + ("Every check passed." if not run.failed else f"Failed checks: {'; '.join(run.failed)}."))
     md.append("")

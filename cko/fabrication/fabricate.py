@@ -77,6 +77,7 @@ from ..files import (OutputError, directory_lock, output_error, remove_stale_tem
                     write_json)
 from .exchange.formats import FORMATS, FabricationJob, Written, is_output_name, parse_outputs
 from ..design.mesh import LazyGeometry
+from .workers import Forked, available_cpus, can_fork, ordered_map
 
 __all__ = ["FabricationOptions", "FabricationResult", "fabricate", "fabricate_design", "DEFAULT_SCALE_MM",
            "SHEETS_MM", "parse_sheet", "is_output_name", "remove_outputs"]
@@ -315,7 +316,7 @@ def _states(state):
 
 
 def fabricate_design(t, directory, *, name="design", developable=None, options=FabricationOptions(),
-                     progress=None):
+                     progress=None, workers=None):
     """Write the fabrication files of tessellation ``t`` into ``directory``.
 
     The crease pattern is built and checked once; then every format of
@@ -335,11 +336,17 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     options : FabricationOptions
     progress : callable or None
         Called with a short message before each output.
+    workers : int or None
+        Processes to use: 2 makes the crease pattern and its files in a
+        forked worker while this process makes the solid (the same files);
+        None: 2 where this process may run on two CPUs or more
+        (:func:`default_workers`), else 1.
 
     Returns
     -------
     FabricationResult
-        ``seconds`` per output: ``"crease pattern"`` and one entry per format written.
+        ``seconds`` per output: ``"crease pattern"`` and one entry per format written (each in the
+        process that made it, so with two workers they add up to more than the wall time).
 
     Raises
     ------
@@ -363,6 +370,8 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
     (['crease_pattern.dxf', 'crease_pattern.svg', 'design.fold', 'model.svg', 'pattern.fold', 'pattern.svg'], True)
     >>> shutil.rmtree(d)
     """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise FabricationError(f"workers must be a whole number of processes, 1 or more; got {workers!r}")
     say = progress or (lambda msg: None)
     scale = DEFAULT_SCALE_MM if options.scale_mm is None else options.scale_mm
     outputs = parse_outputs(options.outputs)
@@ -376,15 +385,24 @@ def fabricate_design(t, directory, *, name="design", developable=None, options=F
         try:
             with work_directory(directory, "fabricate") as work:
                 try:
-                    written, seconds = _write_formats(t, work, settings, say)
+                    written, seconds = _write_formats(t, work, settings, say,
+                                                      default_workers() if workers is None else workers)
                 except VerificationError as exc:              # name the file, not the work directory
-                    raise VerificationError(str(exc).replace(work + os.sep, "")) from None
+                    plain = VerificationError(str(exc).replace(work + os.sep, ""))
+                    plain.checks = getattr(exc, "checks", [])
+                    raise plain from None
                 _require_passed(written.checks)
                 files = _move_into_place([os.path.basename(p) for p in written.paths], work, directory)
         except OSError as exc:
             raise output_error(directory, exc) from None
     opts = replace(options, scale_mm=scale, solid=solid_mode).flat()
     return FabricationResult(files, written.checks, written.notes, seconds, opts)
+
+
+def default_workers():
+    """Processes :func:`fabricate_design` uses unless told: 2 where this process may run on two CPUs or
+    more (:func:`~cko.fabrication.workers.available_cpus`; the outputs split into two groups), else 1."""
+    return 2 if available_cpus() >= 2 else 1
 
 
 def _solid_mode(t, developable, options, outputs):
@@ -403,8 +421,17 @@ def _solid_mode(t, developable, options, outputs):
     return "none" if developable else "shell"
 
 
-def _write_formats(t, work, settings, say):
+def _write_formats(t, work, settings, say, workers=1):
     """Build the crease pattern, then write and verify every wanted format in ``work``.
+
+    With ``workers >= 2`` and both a format that draws the crease pattern and
+    one that does not (the solid's), the pattern and its formats are made in
+    a forked worker (:class:`~cko.fabrication.workers.Forked`) while this process makes
+    the solid: the same files, checks and notes in the same order, and the
+    error a serial run would raise first (the pattern's); once the solid is
+    built, its STL and 3MF are written side by side (:func:`_write_each`).
+    Without a solid, the sheets of the DXF and SVG are shared out over the
+    workers (:func:`~cko.fabrication.exchange.dxf.write_sheets`).
 
     Returns
     -------
@@ -412,32 +439,75 @@ def _write_formats(t, work, settings, say):
         Everything written (the crease pattern's checks and notes first) and
         the seconds per output.
     """
-    seconds = {}
     geometry = LazyGeometry(t)                                # 3D geometry, built on first use, shared
-    options = settings["options"]
-    job = FabricationJob(t, None, geometry, **settings)
+    job = FabricationJob(t, None, geometry, workers=workers, **settings)
     wanted = [f for f in FORMATS.values() if f.is_wanted(job)]
-    written = Written([], [])
-    if any(f.draws_pattern for f in wanted):
-        clock = time.perf_counter()
-        say("crease pattern")
-        cp = crease_pattern(t, scale_mm=settings["scale_mm"], states=settings["states"], tab_mm=options.tab_mm,
-                            sheet_mm=options.sheet_mm, geometry=geometry)
-        seconds["crease pattern"] = time.perf_counter() - clock
-        _require_passed(cp.checks)                            # a wrong pattern: stop before writing files
-        job = replace(job, pattern=cp)
-        written = Written([], list(cp.checks), list(cp.notes))
-    else:                                                     # the solid's own checks say what is too small
+    drawn = [f for f in wanted if f.draws_pattern]
+    solid = [f for f in wanted if not f.draws_pattern]        # after the drawn ones in FORMATS' order
+    if not drawn:                                             # the solid's own checks say what is too small
         check_scale(t, settings["scale_mm"], cut=False)
-    for fmt in wanted:
-        clock = time.perf_counter()
-        say(f"{fmt.name.upper()} ({fmt.description})")
-        written = written + fmt.write(job, work)
-        seconds[fmt.name] = time.perf_counter() - clock
+        written, seconds = _write_each(job, solid, work, say, workers)
+    elif workers >= 2 and solid and can_fork():
+        with Forked(_write_drawn, replace(job, workers=1), drawn, work, say) as child:
+            try:
+                mine = _write_each(job, solid, work, say, workers)
+            except Exception:
+                child.result()                                # the pattern's error comes first, as in a serial run
+                raise
+            written, seconds = child.result()
+        written, seconds = written + mine[0], {**seconds, **mine[1]}
+    else:
+        written, seconds = _write_drawn(job, drawn, work, say)
+        more = _write_each(job, solid, work, say)
+        written, seconds = written + more[0], {**seconds, **more[1]}
     unexpected = [x for x in map(os.path.basename, written.paths) if not is_output_name(x, job.name)]
     if unexpected:                                            # pragma: no cover (a format writing a name not its own)
         raise FabricationError(f"internal: output name(s) {unexpected} are not the names of their formats")
     return written, seconds
+
+
+def _write_drawn(job, formats, work, say):
+    """The crease pattern of ``job`` (built and checked once), then the ``formats`` that draw it: ``(Written,
+    seconds)``, the pattern's checks and notes first."""
+    options = job.options
+    clock = time.perf_counter()
+    say("crease pattern")
+    cp = crease_pattern(job.tessellation, scale_mm=job.scale_mm, states=job.states, tab_mm=options.tab_mm,
+                        sheet_mm=options.sheet_mm, geometry=job.geometry)
+    seconds = {"crease pattern": time.perf_counter() - clock}
+    _require_passed(cp.checks)                                # a wrong pattern: stop before writing files
+    written, more = _write_each(replace(job, pattern=cp), formats, work, say)
+    return Written([], list(cp.checks), list(cp.notes)) + written, {**seconds, **more}
+
+
+def _write_each(job, formats, work, say, workers=1):
+    """Write and verify ``formats`` of ``job`` in ``work``: ``(Written, seconds per format)``, in their order.
+
+    With ``workers >= 2`` and formats that share what one ``prepare`` builds
+    (the STL and the 3MF: the solid), that is built first, then the formats
+    are shared out (:func:`~cko.fabrication.workers.ordered_map`; the forked
+    writer only reads the solid's mesh, never manifold3d); the build's time
+    is the first format's, as in a serial run.
+    """
+    shared = {(f.module, f.prepare) for f in formats}
+    if workers < 2 or len(formats) < 2 or len(shared) != 1 or formats[0].prepare is None or not can_fork():
+        parts = [_write_one(job, f, work, say) for f in formats]
+        return sum((w for w, _ in parts), Written([], [])), {f.name: sec for f, (_, sec) in zip(formats, parts)}
+    clock = time.perf_counter()
+    say(f"{formats[0].name.upper()} ({formats[0].description})")
+    written = formats[0].prepared(job)
+    built = time.perf_counter() - clock
+    parts = ordered_map(lambda f: _write_one(job, f, work, say), formats, workers)
+    seconds = {f.name: sec + (built if k == 0 else 0.0) for k, (f, (_, sec)) in enumerate(zip(formats, parts))}
+    return sum((w for w, _ in parts), written), seconds
+
+
+def _write_one(job, fmt, work, say):
+    """Write and verify one format of ``job`` in ``work``: ``(Written, seconds)``."""
+    clock = time.perf_counter()
+    say(f"{fmt.name.upper()} ({fmt.description})")
+    written = fmt.write(job, work)
+    return written, time.perf_counter() - clock
 
 
 def _move_into_place(names, work, directory):
@@ -468,7 +538,7 @@ def _require_passed(checks):
         raise exc
 
 
-def fabricate(directory, *, options=None, progress=None, **overrides):
+def fabricate(directory, *, options=None, progress=None, workers=None, **overrides):
     """Fabricate the design in ``directory`` (written by ``cko design``); record the run in ``fabrication.json``.
 
     Options come from the spec's ``fabrication`` block, overridden by
@@ -479,6 +549,7 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
     design) are removed: the names ``fabrication.json`` lists that are
     outputs of this command (:func:`is_output_name`), nothing else.
     ``design.json`` gets the fabrication checks and a ``fabrication`` record.
+    ``workers``: as :func:`fabricate_design`.
 
     Returns
     -------
@@ -517,7 +588,7 @@ def fabricate(directory, *, options=None, progress=None, **overrides):
         design, t, previous, options = _prepare(directory, path, options, overrides)   # again under the lock
         result = fabricate_design(t, directory, name=design.get("name", "design"),
                                   developable=bool(design.get("developable", False)), options=options,
-                                  progress=progress)
+                                  progress=progress, workers=workers)
         made = [os.path.basename(p) for p in result.files]
         remove_outputs(directory, [f for f in previous.get("files", []) if f not in made], design.get("name"))
         result.record = {"name": design.get("name", os.path.basename(os.path.normpath(directory))), "status": Status.OK,

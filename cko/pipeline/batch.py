@@ -165,7 +165,7 @@ def fabricate_entry(directory, **options):
                 record.update(status=Status.SKIPPED, reason=f"design {design['status']}: {design.get('reason', '')}")
             else:
                 try:
-                    result = fabricate(directory, **options)
+                    result = fabricate(directory, workers=1, **options)   # the batch runs jobs side by side
                 except (FabricationError, SpecError) as exc:
                     record.update(status=Status.FABRICATION_REFUSED, reason=str(exc))
                 except VerificationError as exc:

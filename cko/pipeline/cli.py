@@ -95,6 +95,17 @@ def _steps(text):
     return n
 
 
+def _jobs(text):
+    """``--jobs N``: processes ``cko fabricate`` may use, 1 or 2 (its outputs split into two groups)."""
+    try:
+        n = int(text.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"jobs = {text.strip()[:40]!r} is not a whole number") from None
+    if n not in (1, 2):
+        raise argparse.ArgumentTypeError(f"jobs = {n} is not 1 or 2")
+    return n
+
+
 def _format_state(i, s):
     return f"  {i}  {s.kind:<12} h = {s.h:<12.6g} phi = {s.phi:<10.6g} energy = {s.energy:.6g}"
 
@@ -178,7 +189,7 @@ def _cmd_fabricate(args, out):
                  "outputs": args.outputs, "paper": args.paper, "nozzle_mm": args.nozzle_mm}
     try:
         result = fabricate(args.dir, progress=lambda msg: print(f"cko fabricate: {msg}", file=sys.stderr),
-                           **overrides)
+                           workers=args.jobs, **overrides)
     except VerificationError as exc:                          # nothing moved into place
         sys.stderr.write("cko fabricate: verification failed: " + " ".join(str(exc).split()) + "\n")
         return EXIT_CHECK_FAILED
@@ -287,6 +298,9 @@ def build_parser():
     fb.add_argument("--paper", help="paper of the print-and-fold PDF: A4 (default) or letter")
     fb.add_argument("--nozzle-mm", type=_number, help="the printer's nozzle: every printed feature of the solid at "
                     "least two nozzle widths (default 0.4 mm)")
+    fb.add_argument("--jobs", type=_jobs, help="processes to use: 2 makes the crease pattern and its files while "
+                    "another process makes the solid (the same files); 1 one after the other (default: 2 where "
+                    "two CPUs are available)")
     fb.set_defaults(run=_cmd_fabricate)
     sm = sub.add_parser("simulate", help="nodal bar-and-hinge simulation of a design written by `cko design`: "
                         "DIR/simulation.json, compression.png, compression.gif")

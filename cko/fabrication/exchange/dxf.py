@@ -396,15 +396,19 @@ def write_sheets(job, directory, ext, write_one):
     """One verified cutting file per sheet of ``job``'s pattern: ``crease_pattern.<ext>``, or
     ``crease_pattern_<k>.<ext>`` for ``k = 1..sheets``, each by ``write_one(pattern, path, sheet=, options=,
     title=)`` with the DXF options, titled with the design's name, the sheet, the scale and the crease style;
-    every check named after its file (the DXF's and the SVG's writers)."""
+    every check named after its file (the DXF's and the SVG's writers).  The sheets are shared out over the
+    job's ``workers`` (:func:`~cko.fabrication.workers.ordered_map`: the same files, in order)."""
+    from ..workers import ordered_map
+
     cp, opts = job.pattern, job.options.dxf
-    out = Written([], [])
-    for s in range(cp.sheets):
+
+    def one(s):
         fname = f"crease_pattern.{ext}" if cp.sheets == 1 else f"crease_pattern_{s + 1}.{ext}"
         title = f"cko {job.name}: sheet {s + 1} of {cp.sheets}, {job.scale_mm:g} mm per unit, {opts.crease} creases"
         w = write_one(cp, os.path.join(directory, fname), sheet=s, options=opts, title=title)
-        out = out + Written(w.paths, [tagged(c, fname) for c in w.checks])
-    return out
+        return Written(w.paths, [tagged(c, fname) for c in w.checks])
+
+    return sum(ordered_map(one, range(cp.sheets), job.workers), Written([], []))
 
 
 def _perforated(layers, options):

@@ -70,6 +70,9 @@ class FabricationJob:
     outputs : tuple of str
         The formats asked for (names of :data:`FORMATS`): ``options.outputs`` when the user chose them
         (then a format that cannot be written is an error, not skipped), else :func:`default_outputs`.
+    workers : int
+        Processes a format may share its files out over (:func:`~cko.fabrication.workers.ordered_map`: the DXF and
+        SVG sheets); 1 while another process makes the solid.
     cache : dict
         What several formats of the job share (the solid of ``stl`` and ``3mf``), made by the first.
 
@@ -86,6 +89,7 @@ class FabricationJob:
     solid_mode: str = "none"
     solid_options: object = None
     outputs: tuple = ()
+    workers: int = 1
     cache: dict = field(default_factory=dict, compare=False, repr=False)
 
 
@@ -108,8 +112,11 @@ class Format:
     regular expression of the file ``names`` it writes, a ``description``, ``wanted(job)`` (besides
     being among the job's outputs), ``after_design``: the extension of a file named after the design it
     also writes (``"fold"``: ``<design>.fold``), or None, ``draws_pattern``: whether it needs the crease
-    pattern, ``function``: the name of its writer in ``module``, and ``default``: whether it is written
-    when the user does not choose the outputs."""
+    pattern, ``function``: the name of its writer in ``module``, ``default``: whether it is written
+    when the user does not choose the outputs, and ``prepare``: the name of the function of ``module``
+    that builds, once per job, what this format shares with others (the solid of ``stl`` and ``3mf``, in
+    ``job.cache``), returning its :class:`Written` (the checks of what it built), or None.  Formats that
+    share it may then be written side by side (:func:`~cko.fabrication.fabricate.fabricate_design`)."""
 
     name: str
     module: str
@@ -120,10 +127,18 @@ class Format:
     draws_pattern: bool = True
     function: str = "write"
     default: bool = True
+    prepare: str = None
 
     def write(self, job, directory):
         """Write this format's files of ``job`` into ``directory``: :class:`Written`."""
         return getattr(importlib.import_module(self.module), self.function)(job, directory)
+
+    def prepared(self, job):
+        """Build what this format shares (its ``prepare``) for ``job``: :class:`Written`, the checks of what
+        was built (nothing when it was built already or the format shares nothing)."""
+        if self.prepare is None:
+            return Written([], [])
+        return getattr(importlib.import_module(self.module), self.prepare)(job)
 
     def is_wanted(self, job):
         """Whether ``job`` asks for this format: among its ``outputs`` and, if the format says when it is
@@ -157,10 +172,10 @@ FORMATS = {f.name: f for f in (
     Format("preview", "cko.fabrication.exchange.previews", r"pattern\.svg|model\.svg",
            "SVG previews of the pattern and of the model, mm"),
     Format("stl", "cko.fabrication.exchange.stl", r"model\.stl",
-           "3D-printable solid, binary STL, mm", _solid_wanted, draws_pattern=False),
+           "3D-printable solid, binary STL, mm", _solid_wanted, draws_pattern=False, prepare="prepare_solid"),
     Format("3mf", "cko.fabrication.exchange.stl", r"model\.3mf",
            "3D-printable solid, 3MF named after the design, mm", _solid_wanted, draws_pattern=False,
-           function="write_3mf"),
+           function="write_3mf", prepare="prepare_solid"),
 )}
 
 def default_outputs():

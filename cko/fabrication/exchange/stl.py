@@ -26,7 +26,7 @@ from ..points import unique_rows
 from ..solid.options import Solid
 from .formats import Written
 
-__all__ = ["write", "write_3mf", "write_solid", "can_write_3mf"]
+__all__ = ["write", "write_3mf", "write_solid", "can_write_3mf", "prepare_solid"]
 
 def can_write_3mf():
     """True when a 3MF can be written and verified here: cko writes it (:func:`_3mf_bytes`), trimesh's reader,
@@ -58,6 +58,15 @@ def write_3mf(job, directory):
                                    "networkx, which are not installed")
         return Written([], [])
     return _write_kinds(job, directory, ("3mf",))
+
+
+def prepare_solid(job):
+    """Build and verify ``job``'s solid once (``job.cache``), and the surface its files hold
+    (:func:`_file_mesh`), before the files are written: :class:`Written`, the solid's checks (nothing when it
+    was built already; the writers then add none)."""
+    solid, written = _job_solid(job)
+    _file_mesh(solid)
+    return written
 
 
 def _job_solid(job):
