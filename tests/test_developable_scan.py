@@ -250,6 +250,33 @@ def test_first_layer_halvings_are_those_of_its_scan(spec, n):
     assert np.all(feasible(lo) == f[k]) and np.all(feasible(hi) != f[k])
 
 
+@pytest.mark.parametrize("n, m", [(4, 100), (6, 6), (20, 12)])
+def test_later_rounds_start_where_the_brackets_part(n, m, monkeypatch):
+    """A marched round after the first starts its marches at the layer where its bracket's ends part
+    (:func:`_smooth_start`): the rings below, read off the round before's points, are the march's to
+    rounding, the cells the march's, and the edges still those of one march per halving."""
+    monkeypatch.setattr(D, "_marched_halvings", lambda *a: pytest.fail("an edge was marched to the end"))
+    calls, smooth_start = [], D._smooth_start
+
+    def spy(m, marched, a, S):
+        calls.append((smooth_start(m, marched, a, S), S))
+        return calls[-1][0]
+
+    monkeypatch.setattr(D, "_smooth_start", spy)
+    _, gen, _ = unit(CONE)
+    S = trial_sums()
+    G, Z, C = D._shoot(n, gen, m, S, approx=True)
+    k = np.nonzero(np.isfinite(G[:-1]) != np.isfinite(G[1:]))[0]
+    (edge, _, _, _), _ = D._window_edges(n, gen, m, (S, G, Z, C), k, np.empty(0))
+    np.testing.assert_array_equal(edge, bisected_edges(n, gen, m, S, G))
+    started = [(start, s) for start, s in calls if start[0] > 0]
+    assert started
+    for (L, z, cells), s in started:
+        _, Zs, Cs = D._shoot(n, gen, m, s, approx=True)
+        np.testing.assert_allclose(z, Zs[:, :L + 1], rtol=0, atol=1e-13 * (gen.z2 - gen.z1))
+        np.testing.assert_array_equal(cells, Cs[:, :L])
+
+
 def test_an_edge_off_a_smooth_piece_is_marched_to_the_end(monkeypatch):
     """Where the one-layer halvings cannot be checked (here: every stencil refused), every halving is
     marched: the same edges."""

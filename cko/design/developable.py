@@ -61,9 +61,11 @@ EDGE_ROUND_BISECTIONS = 5
 EDGE_MARCHED_ROUNDS = 2
 #: Marched points, at most, whose rings the one-layer halvings interpolate (a quintic on a smooth piece).
 EDGE_STENCIL = 6
-#: Halvings replayed on one evaluation of the last layer, where a bracket's ends part (``2**8 - 1`` points
-#: each: one angle sum a point; a layer between is scanned, ``2**5 - 1`` points a round).
-EDGE_LAYER_ROUND_BISECTIONS = 8
+#: Halvings replayed, at most, on one evaluation of the last layer, where a bracket's ends part (up to
+#: ``2**10 - 1`` points each, one angle sum a point; a layer between is scanned, ``2**5 - 1`` points a
+#: round).  An evaluation's fixed cost (about a hundred array operations) outweighs its points' up to
+#: this many: the 25 or 30 halvings of an edge take three evaluations.
+EDGE_LAYER_ROUND_BISECTIONS = 10
 #: Heights scanned per layer and trial to bracket the first root of ``S_i(h) = S``.
 H_SCAN = 48
 #: The scanned heights as fractions of the height left, dense near ``h = 0`` where ``S_i`` varies fastest.
@@ -321,7 +323,7 @@ def _scan_values(n, surface, z0, S, span, first=H_SCAN, kernel=None):
         return V, change, np.full(k, R[0]), _first_change(change)
     V = np.empty((k, H_SCAN))
     V.fill(np.nan)
-    by_row = np.ndim(first) > 0
+    by_row = isinstance(first, np.ndarray)
     if by_row:                                        # one count a row: the entries of the rows, flat
         row, col = _scan_entries(np.zeros(k, np.intp), first)
         H = span[row] * _H_FRACTIONS[col]
@@ -399,9 +401,8 @@ def _first_height(n, surface, z0, S, approx=False, previous=None):
     lo, hi = span[rows] * _H_FRACTIONS[j], span[rows] * _H_FRACTIONS[j + 1]
     if approx:
         v0, v1 = V.reshape(-1)[at], V.reshape(-1)[at + 1]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            w = v0 / (v0 - v1)
-        w[v0 == v1] = 0.5                                          # the middle where flat
+        w = np.full(v0.shape, 0.5)                                 # the middle where flat
+        np.divide(v0, v0 - v1, out=w, where=v0 != v1)
         hi -= lo
         hi *= w
         h = lo + hi
@@ -419,20 +420,27 @@ def _first_height(n, surface, z0, S, approx=False, previous=None):
     return out, over, cell
 
 
-def _march(n, surface, m, S, approx=False):
+def _march(n, surface, m, S, approx=False, start=None):
     """Ring heights ``(len(S), m + 1)`` for trial sums ``S`` (last ring at z2), the overshoot residual of the
     first layer that needs more height than is left, and each layer's scan cell ``(len(S), m - 1)`` (-1
     where it has no root).
 
     Only the trials still standing are marched on, each layer's scan guided
-    by the layer below (:func:`_first_height`)."""
+    by the layer below (:func:`_first_height`).  ``start = (z, cells)``: the
+    rings ``(len(S), L + 1)`` and scan cells ``(len(S), L)`` of the first
+    ``L >= 1`` layers, known (:func:`_smooth_start`): the march starts at
+    layer ``L``."""
     S = np.atleast_1d(np.asarray(S, float))
     z = np.full((S.size, m + 1), np.nan)
     z[:, 0] = surface.z1
     over = np.full(S.size, np.nan)
     cells = np.full((S.size, m - 1), -1, np.intp)
-    rows, z0, s, below = slice(None), z[:, 0], S, None             # rows: every trial, until one stops
-    for i in range(m - 1):
+    rows, z0, s, below, bottom = slice(None), z[:, 0], S, None, 0  # rows: every trial, until one stops
+    if start is not None:
+        bottom = start[1].shape[1]
+        z[:, :bottom + 1], cells[:, :bottom] = start
+        z0, below = z[:, bottom], z[:, bottom] - z[:, bottom - 1]
+    for i in range(bottom, m - 1):
         if z0.size == 0:
             break
         h, over[rows], cells[rows, i] = _first_height(n, surface, z0, s, approx, below)
@@ -448,10 +456,10 @@ def _march(n, surface, m, S, approx=False):
     return z, over, cells
 
 
-def _shoot(n, surface, m, S, approx=False):
+def _shoot(n, surface, m, S, approx=False, start=None):
     """:func:`shooting_residual` ``G(S)``, the ring heights ``(len(S), m + 1)`` and the scan cells
-    ``(len(S), m - 1)`` of its march (:func:`_march`)."""
-    z, over, cells = _march(n, surface, m, S, approx=approx)
+    ``(len(S), m - 1)`` of its march (:func:`_march`, from ``start``)."""
+    z, over, cells = _march(n, surface, m, S, approx=approx, start=start)
     last = np.flatnonzero(np.isfinite(z[:, m]))
     G = np.where(np.isfinite(over), over, np.nan)
     if last.size:
@@ -507,24 +515,32 @@ def _window_edges(n, surface, m, scan, k, starts):
     first have rounds of :data:`EDGE_ROUND_BISECTIONS` halvings marched (at
     most :data:`EDGE_MARCHED_ROUNDS`), every midpoint a round can visit at
     once, the halvings replayed on them (:func:`_marched_round`): the same
-    points and brackets as one halving per march.  What is still undecided
-    is marched round by round to the end (:func:`_marched_halvings`).  With
-    one transition in a bracket (what the scan's resolution stands for), a
-    final bracket that still parts is the one of one march per halving: a
-    wrong turn on the way would have left the transition behind.
+    points and brackets as one halving per march.  A round after the first
+    marches its points from the layer where the bracket's ends part, the
+    rings below read off the round before's points on their smooth piece
+    (:func:`_smooth_start`; figure 10(c) cone, 100 layers of 4 cells: from
+    layer 51), a reading the final march checks as it checks the one-layer
+    halvings'.  What is still undecided is marched round by round to the end
+    (:func:`_marched_halvings`).  With one transition in a bracket (what the
+    scan's resolution stands for), a final bracket that still parts is the
+    one of one march per halving: a wrong turn on the way would have left the
+    transition behind.
     """
     fin_lo = np.isfinite(scan[1][k])
     ends = [np.stack([x[k], x[k + 1]], axis=1) for x in scan]          # (S, G, Z, C) of the brackets' ends
     level = np.zeros(k.size, np.intp)
     final = np.full((k.size, 2), np.nan)
+    todo = None
     for rnd in range(EDGE_MARCHED_ROUNDS + 1):
-        todo = np.flatnonzero(np.isnan(final[:, 0]))
+        before, todo = todo, np.flatnonzero(np.isnan(final[:, 0]))
         if todo.size == 0:
             break
         if rnd == 0:
             marched, a = [x[todo] for x in ends], np.zeros(todo.size, np.intp)
         else:
-            marched, a = _marched_round(n, surface, m, [x[todo] for x in ends], fin_lo[todo], EDGE_ROUND_BISECTIONS)
+            p = np.searchsorted(before, todo)                          # the brackets' rows in the round before
+            marched, a = _marched_round(n, surface, m, [x[todo] for x in ends], fin_lo[todo], EDGE_ROUND_BISECTIONS,
+                                        ([x[p] for x in marched], a[p]))
             r = np.arange(todo.size)[:, None]
             for x, y in zip(ends, marched):
                 x[todo] = y[r, np.stack([a, a + 1], axis=1)]
@@ -550,15 +566,62 @@ def _window_edges(n, surface, m, scan, k, starts):
     return tuple(out), marched_starts
 
 
-def _marched_round(n, surface, m, ends, fin_lo, b):
+def _marched_round(n, surface, m, ends, fin_lo, b, previous):
     """One round of ``b`` halvings of the brackets with ends ``ends = (S, G, Z, C)`` (each ``(k, 2, ...)``):
     ``(marched, a)``, the ``(S, G, Z, C)`` of all ``2**b + 1`` points it can visit (:func:`_halving_points`,
-    the inner ones marched at once) and the index of the bracket ``[a, a + 1]`` it leaves."""
+    the inner ones marched at once) and the index of the bracket ``[a, a + 1]`` it leaves.
+
+    ``previous = (marched, a)``: the points the brackets were left between, the round before's (rows of
+    brackets, the bracket between points ``a`` and ``a + 1``).  A bracket's points are marched from the
+    layer where its ends' scan cells part, its rings below read off that round's points
+    (:func:`_smooth_start`); brackets that share a start layer are marched at once."""
     points = _halving_points(ends[0][:, 0], ends[0][:, 1], b)
-    inner = _shoot(n, surface, m, points[:, 1:-1].ravel(), approx=True)
-    marched = [points] + [np.concatenate([e[:, :1], x.reshape((points.shape[0], -1) + x.shape[1:]), e[:, 1:]], axis=1)
-                          for e, x in zip(ends[1:], inner)]
+    inner = points[:, 1:-1]
+    k, q = inner.shape
+    starts = [_smooth_start(m, [x[r] for x in previous[0]], previous[1][r], inner[r]) for r in range(k)]
+    G, Z, C = np.empty((k, q)), np.empty((k, q, m + 1)), np.empty((k, q, m - 1), np.intp)
+    for bottom in sorted({start[0] for start in starts}):
+        g = [r for r in range(k) if starts[r][0] == bottom]
+        start = None if bottom == 0 else tuple(np.concatenate([starts[r][j] for r in g]) for j in (1, 2))
+        shot = _shoot(n, surface, m, inner[g].ravel(), approx=True, start=start)
+        for x, y in zip((G, Z, C), shot):
+            x[g] = y.reshape((len(g), q) + y.shape[1:])
+    marched = [points] + [np.concatenate([e[:, :1], x, e[:, 1:]], axis=1) for e, x in zip(ends[1:], (G, Z, C))]
     return marched, _replay_halvings(np.isfinite(marched[1][:, 1:-1]) == fin_lo[:, None], b)[0]
+
+
+def _smooth_start(m, marched, a, S):
+    """Where the marches of the trial sums ``S`` inside the bracket ``[a, a + 1]`` of one row of marched
+    points ``marched = (P, G, Z, C)`` can start: ``(L, z, cells)``.
+
+    Below the first layer where the bracket's ends' scan cells part, every
+    ring is smooth in ``S`` across the bracket (the same cells below it).
+    ``L`` is the highest layer, at most that one, whose bottom ring has a
+    full stencil (:func:`_smooth_stencil`, :data:`EDGE_STENCIL` points on the
+    bracket's smooth piece: these rings become the next one-layer halvings'
+    nodes, and the four points those accept, at one end of a piece, can miss
+    by ~1e-10 of the height, enough to fail the final march's check); ``z``
+    ``(len(S), L + 1)`` are the rings up to it read off the stencil's
+    polynomial (barycentric form, as the one-layer halvings read theirs),
+    ``cells`` ``(len(S), L)`` the piece's scan cells.  ``(0, None, None)``
+    where no layer has one: marched from the bottom.
+    """
+    P, _, Z, C = marched
+    off = C != C[a]                                              # (points, m - 1): off the bracket's piece
+    reach = np.where(off.any(axis=1), off.argmax(axis=1), m - 1)  # each point's first layer off it
+    top = int(reach[a + 1])
+    # the piece of layer L only grows as L drops to the reach of a point that bounds it
+    for L in sorted(({top} | set(reach[reach < top].tolist())) - {0}, reverse=True):
+        nodes = np.array(_smooth_stencil(C[:, :L], Z[:, L], a))
+        if nodes[-1] < 0:
+            continue
+        xs, ys = np.repeat(P[None, nodes], L, axis=0), Z[nodes, 1:L + 1].T
+        w = _barycentric_weights(xs, np.ones(xs.shape, bool))
+        z = np.empty((S.size, L + 1))
+        z[:, 0] = Z[a, 0]
+        z[:, 1:] = _polynomial_at(xs, ys, w, np.repeat(S[None], L, axis=0)).T
+        return L, z, np.repeat(C[a, None, :L], S.size, axis=0)
+    return 0, None, None
 
 
 def _replay_halvings(same, b):
@@ -686,9 +749,10 @@ def _first_layer_halvings(n, surface, lo, hi, fin_lo, halvings):
 
 
 def _one_layer_rounds(n, surface, m, marched, a, nodes, d, fin_lo, halvings, bits):
-    """The brackets ``[a, a + 1]`` of ``marched`` after ``halvings`` halvings judged on layer ``d``, ``bits`` per
-    evaluation of the layer, its bottom ring interpolated on the stencil ``nodes``
-    (:func:`_halvings_on_one_layer`): ``(lo, hi)``."""
+    """The brackets ``[a, a + 1]`` of ``marched`` after ``halvings`` halvings judged on layer ``d``, at most
+    ``bits`` per evaluation of the layer (as few evaluations as that allows, the halvings spread evenly over
+    them), its bottom ring interpolated on the stencil ``nodes`` (:func:`_halvings_on_one_layer`):
+    ``(lo, hi)``."""
     P, _, Z, _ = marched
     r = np.arange(a.size)
     use = (nodes >= 0) & (d[:, None] > 0)
@@ -698,8 +762,9 @@ def _one_layer_rounds(n, surface, m, marched, a, nodes, d, fin_lo, halvings, bit
     good = np.where(fin_lo, a, a + 1)                              # the feasible end: its layer below d
     below = np.where(d > 0, Z[r, good, d] - Z[r, good, np.maximum(d - 1, 0)], np.nan)
     lo, hi, done = P[r, a], P[r, a + 1], 0
-    while done < halvings:
-        b = min(bits, halvings - done)
+    rounds = -(-halvings // bits)
+    for left in range(rounds, 0, -1):
+        b = -(-(halvings - done) // left)
         pts = _halving_points(lo, hi, b)
         inner = pts[:, 1:-1]
         zd = _polynomial_at(xs, ys, w, inner) if np.any(d > 0) else np.zeros(inner.shape)
@@ -746,7 +811,7 @@ def _layer_feasible(n, surface, m, d, zd, S, below):
     """Whether layer ``d`` (per row) from the ring at ``zd`` lets the march at the trial sums ``S`` (rows x points)
     on: a first root or an overshoot (:func:`_first_height`, its scan guided by ``below``, the height of
     each row's layer below; NaN: none), or for the last layer (``d = m - 1``) a feasible layer to ``z2``."""
-    last = np.broadcast_to((d == m - 1)[:, None], S.shape).ravel()
+    last = (d == m - 1).repeat(S.shape[1])                   # flat, as S.ravel()
     z, s = zd.ravel(), S.ravel()
     out = np.zeros(z.size, bool)
     top = (last & (z < surface.z2)).nonzero()[0]
@@ -755,7 +820,7 @@ def _layer_feasible(n, surface, m, d, zd, S, below):
         out[top] = np.isfinite(_flat_angle_sum(n, R[:-1], R[-1], surface.z2 - z[top]))
     mid = () if _every(last) else (~last & (z < surface.z2)).nonzero()[0]
     if len(mid):
-        previous = np.broadcast_to(below[:, None], S.shape).ravel()[mid]
+        previous = below.repeat(S.shape[1])[mid]
         h, over, _ = _first_height(n, surface, z[mid], s[mid], approx=True,
                                    previous=None if np.isnan(previous).any() else previous)
         out[mid] = np.isfinite(h) | np.isfinite(over)
@@ -829,7 +894,7 @@ def _bordered_step(A, B, r):
     return (dz, dS) if np.all(np.isfinite(dz)) and math.isfinite(dS) else None
 
 
-def _newton_rings(n, surface, z, S, jacobian=None, exact=True):
+def _newton_rings(n, surface, z, S, jacobian=None, exact=True, until=None):
     """Newton's method on ``r_i = S_i - S`` (:func:`_ring_sums`) over the interior ring heights and ``S``, from ``(z, S)``.
 
     With ``jacobian=None`` a forward-difference Jacobian (:func:`_ring_sums`)
@@ -837,7 +902,8 @@ def _newton_rings(n, surface, z, S, jacobian=None, exact=True):
     scan generator's Jacobian for the exact generator); ``exact``: the angle
     sums of :func:`_ring_sums`.  Stops when the step is small
     (:func:`_newton_update`), when the residual, already within :data:`~cko.tolerances.DEVELOPABLE_RESIDUAL_ATOL`,
-    stops halving (rounding), or after :data:`NEWTON_ITERATIONS` steps.
+    stops halving (rounding), or after :data:`NEWTON_ITERATIONS` steps; with ``until`` (rad), at the
+    first iterate whose residual is within it (its Jacobian the one returned).
 
     Returns
     -------
@@ -859,6 +925,8 @@ def _newton_rings(n, surface, z, S, jacobian=None, exact=True):
         if best is None or size < best[0]:
             best = (size, z, S, r, R)
         A_B = fresh or A_B
+        if until is not None and size <= until:
+            break
         step = _bordered_step(*A_B, r)
         if step is None:
             break
@@ -890,15 +958,21 @@ def _polish(n, scan, surface, z, S, S_lo, S_hi):
     :func:`_newton_rings` on the scan generator, then with the exact radius
     (the chord method with the scan generator's Jacobian; fresh exact
     Jacobians if that stops short of
-    :data:`~cko.tolerances.DEVELOPABLE_RESIDUAL_ATOL`).  Kept only where the
-    residual is within that tolerance, ``S`` is inside ``[S_lo, S_hi]`` and
-    every layer has a positive height.
+    :data:`~cko.tolerances.DEVELOPABLE_RESIDUAL_ATOL`).  The scan stage runs
+    to rounding: its last residual, where within that tolerance, is what
+    rounding leaves of these angle sums, and the exact stage stops at its
+    first iterate within it (at once where the scan generator is the radius
+    at the rings, as a cubic is on a cone: no step, and no evaluation to see
+    the step gain nothing).  Kept only where the residual is within that
+    tolerance, ``S`` is inside ``[S_lo, S_hi]`` and every layer has a
+    positive height.
     """
     coarse = _newton_rings(n, scan, z, S, exact=False)
     if coarse is None:
         return None
-    z, S, _, _, jacobian = coarse
-    fine = None if jacobian is None else _newton_rings(n, surface, z, S, jacobian)
+    z, S, r, _, jacobian = coarse
+    floor = min(float(np.max(np.abs(r))), tol.DEVELOPABLE_RESIDUAL_ATOL)
+    fine = None if jacobian is None else _newton_rings(n, surface, z, S, jacobian, until=floor)
     if fine is None or np.max(np.abs(fine[2])) > tol.DEVELOPABLE_RESIDUAL_ATOL:
         fine = _newton_rings(n, surface, *((z, S) if fine is None else fine[:2]))
     if fine is None:
@@ -1243,14 +1317,25 @@ def _solve_developable(surface, scan, n, m, e, record=None):
     return chosen, good, True
 
 
+def _trial_sums():
+    """The scan's trial angle sums (rad), increasing: dense towards ``S = pi`` (thin layers, many of them) on
+    both sides, and uniform over the whole range; one read-only array, the same for every design."""
+    gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
+    S = np.unique(np.concatenate([np.pi - gap, np.pi + gap, np.linspace(np.pi - 1.5, np.pi + 1.5, S_SCAN)]))
+    S.flags.writeable = False
+    return S
+
+
+#: The scan's trial sums, built once (they do not depend on the design).
+_S_TRIALS = _trial_sums()
+
+
 def _sign_changes(n, scan, m):
     """The scan on the scan generator: ``(S, G, Z, idx, starts)``, the trial sums, the shooting residual
     ``G(S)``, the ring heights ``Z`` of the approximate marches, the indices ``k`` of the sign changes of ``G``
     between ``S[k]`` and ``S[k + 1]`` (approximate scan, exact where the approximate one finds none), and
     the approximate marches at the interpolated sign changes known before the edges (trial sum -> rings)."""
-    # dense towards S = pi (thin layers, many of them) on both sides, and uniform over the whole range
-    gap = np.geomspace(1e-7, 1.5, S_SCAN // 2)
-    S = np.unique(np.concatenate([np.pi - gap, np.pi + gap, np.linspace(np.pi - 1.5, np.pi + 1.5, S_SCAN)]))
+    S = _S_TRIALS
     G, Z, C = _shoot(n, scan, m, S, approx=True)
     s0 = _interpolated_roots(S, G, _sign_change(G[None, :])[0].nonzero()[0])
     (S, G, Z, _), (_, Z0, _) = _refine_window_edges(n, scan, m, (S, G, Z, C), s0)
