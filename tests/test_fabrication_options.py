@@ -33,7 +33,7 @@ from cko.fabrication.solid import SolidOptions
 from cko.design.tessellation import Tessellation
 
 #: Progress lines of cko fabricate on stderr, before its one-line verdict.
-PROGRESS = re.compile(r"^cko fabricate: (crease pattern|DXF|FOLD|previews|solid)")
+PROGRESS = re.compile(r"^cko fabricate: (crease pattern|[A-Z0-9]+( and [A-Z0-9]+)* ?[(:])")   # a format's name first
 
 #: The small design of the fuzzing: n = 6, 2 layers (non-developable: one strip per layer).
 SMALL = {"name": "small", "kind": "energy", "n": 6, "fabrication": {"scale_mm": 40.0, "solid": "none"},

@@ -26,7 +26,7 @@ from untrusted import assert_unchanged, run_cko, snapshot
 DOCUMENTED = {0, 2, 3, 4}
 
 #: Progress lines of cko fabricate (stderr), before its one-line verdict.
-PROGRESS = re.compile(r"^cko fabricate: (crease pattern|DXF|FOLD|previews|solid)")
+PROGRESS = re.compile(r"^cko fabricate: (crease pattern|[A-Z0-9]+( and [A-Z0-9]+)* ?[(:])")   # a format's name first
 
 #: Number-like and hostile texts an option may be given.
 NUMBER_TEXTS = st.one_of(

@@ -494,7 +494,7 @@ def _write_each(job, formats, work, say, workers=1):
         parts = [_write_one(job, f, work, say) for f in formats]
         return sum((w for w, _ in parts), Written([], [])), {f.name: sec for f, (_, sec) in zip(formats, parts)}
     clock = time.perf_counter()
-    say(f"{formats[0].name.upper()} ({formats[0].description})")
+    say(f"{' and '.join(f.name.upper() for f in formats)}: building what they share")
     written = formats[0].prepared(job)
     built = time.perf_counter() - clock
     parts = ordered_map(lambda f: _write_one(job, f, work, say), formats, workers)
