@@ -615,8 +615,8 @@ def _smooth_start(m, marched, a, S):
         nodes = np.array(_smooth_stencil(C[:, :L], Z[:, L], a))
         if nodes[-1] < 0:
             continue
-        xs, ys = np.repeat(P[None, nodes], L, axis=0), Z[nodes, 1:L + 1].T
-        w = _barycentric_weights(xs, np.ones(xs.shape, bool))
+        xs, ys = np.repeat(P[None, nodes], L, axis=0), Z[nodes, 1:L + 1].T        # one stencil for every ring
+        w = np.repeat(_barycentric_weights(xs[:1], np.ones((1, nodes.size), bool)), L, axis=0)
         z = np.empty((S.size, L + 1))
         z[:, 0] = Z[a, 0]
         z[:, 1:] = _polynomial_at(xs, ys, w, np.repeat(S[None], L, axis=0)).T

@@ -446,7 +446,7 @@ def _write_formats(t, work, settings, say, workers=1):
     solid = [f for f in wanted if not f.draws_pattern]        # after the drawn ones in FORMATS' order
     if not drawn:                                             # the solid's own checks say what is too small
         check_scale(t, settings["scale_mm"], cut=False)
-        written, seconds = _write_each(job, solid, work, say, workers)
+        parts = [_write_each(job, solid, work, say, workers)]
     elif workers >= 2 and solid and can_fork():
         with Forked(_write_drawn, replace(job, workers=1), drawn, work, say) as child:
             try:
@@ -454,12 +454,10 @@ def _write_formats(t, work, settings, say, workers=1):
             except Exception:
                 child.result()                                # the pattern's error comes first, as in a serial run
                 raise
-            written, seconds = child.result()
-        written, seconds = written + mine[0], {**seconds, **mine[1]}
+            parts = [child.result(), mine]
     else:
-        written, seconds = _write_drawn(job, drawn, work, say)
-        more = _write_each(job, solid, work, say)
-        written, seconds = written + more[0], {**seconds, **more[1]}
+        parts = [_write_drawn(job, drawn, work, say), _write_each(job, solid, work, say)]
+    written, seconds = _joined(parts)
     unexpected = [x for x in map(os.path.basename, written.paths) if not is_output_name(x, job.name)]
     if unexpected:                                            # pragma: no cover (a format writing a name not its own)
         raise FabricationError(f"internal: output name(s) {unexpected} are not the names of their formats")
@@ -476,8 +474,8 @@ def _write_drawn(job, formats, work, say):
                         sheet_mm=options.sheet_mm, geometry=job.geometry)
     seconds = {"crease pattern": time.perf_counter() - clock}
     _require_passed(cp.checks)                                # a wrong pattern: stop before writing files
-    written, more = _write_each(replace(job, pattern=cp), formats, work, say)
-    return Written([], list(cp.checks), list(cp.notes)) + written, {**seconds, **more}
+    return _joined([(Written([], list(cp.checks), list(cp.notes)), seconds),
+                    _write_each(replace(job, pattern=cp), formats, work, say)])
 
 
 def _write_each(job, formats, work, say, workers=1):
@@ -491,23 +489,29 @@ def _write_each(job, formats, work, say, workers=1):
     """
     shared = {(f.module, f.prepare) for f in formats}
     if workers < 2 or len(formats) < 2 or len(shared) != 1 or formats[0].prepare is None or not can_fork():
-        parts = [_write_one(job, f, work, say) for f in formats]
-        return sum((w for w, _ in parts), Written([], [])), {f.name: sec for f, (_, sec) in zip(formats, parts)}
+        return _joined([_write_one(job, f, work, say) for f in formats])
     clock = time.perf_counter()
     say(f"{' and '.join(f.name.upper() for f in formats)}: building what they share")
-    written = formats[0].prepared(job)
-    built = time.perf_counter() - clock
-    parts = ordered_map(lambda f: _write_one(job, f, work, say), formats, workers)
-    seconds = {f.name: sec + (built if k == 0 else 0.0) for k, (f, (_, sec)) in enumerate(zip(formats, parts))}
-    return sum((w for w, _ in parts), written), seconds
+    built = (formats[0].prepared(job), {formats[0].name: time.perf_counter() - clock})
+    return _joined([built] + ordered_map(lambda f: _write_one(job, f, work, say), formats, workers))
 
 
 def _write_one(job, fmt, work, say):
-    """Write and verify one format of ``job`` in ``work``: ``(Written, seconds)``."""
+    """Write and verify one format of ``job`` in ``work``: ``(Written, {format: seconds})``."""
     clock = time.perf_counter()
     say(f"{fmt.name.upper()} ({fmt.description})")
     written = fmt.write(job, work)
-    return written, time.perf_counter() - clock
+    return written, {fmt.name: time.perf_counter() - clock}
+
+
+def _joined(parts):
+    """``(Written, seconds)`` pairs as one, in order: the files, checks and notes one after the other, the
+    seconds of an output named twice added (a shared build's and its first format's own)."""
+    seconds = {}
+    for _, part in parts:
+        for name, sec in part.items():
+            seconds[name] = seconds.get(name, 0.0) + sec
+    return sum((w for w, _ in parts), Written([], [])), seconds
 
 
 def _move_into_place(names, work, directory):

@@ -145,8 +145,8 @@ def ordered_map(fn, items, workers=1):
     with Forked(_each_until_error, fn, items[1::2]) as child:
         mine = _each_until_error(fn, items[0::2])
         theirs = child.result()
-    out = [None] * len(items)
-    out[0::2], out[1::2] = mine + [None] * (len(out[0::2]) - len(mine)), theirs + [None] * (len(out[1::2]) - len(theirs))
+    out = [None] * len(items)                     # None: not run, after its side's first failure
+    out[0:2 * len(mine):2], out[1:2 * len(theirs):2] = mine, theirs
     for x in out:
         if isinstance(x, _Failed):
             raise x.error

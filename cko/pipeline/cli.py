@@ -84,26 +84,18 @@ def _finite_number(name):
 MAX_PATH_STEPS = 100_000
 
 
-def _steps(text):
-    """``--steps N``: a whole number of continuation steps, 1 to :data:`MAX_PATH_STEPS`."""
-    try:
-        n = int(text.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"steps = {text.strip()[:40]!r} is not a whole number") from None
-    if not 1 <= n <= MAX_PATH_STEPS:
-        raise argparse.ArgumentTypeError(f"steps = {n} is outside 1 .. {MAX_PATH_STEPS}")
-    return n
-
-
-def _jobs(text):
-    """``--jobs N``: processes ``cko fabricate`` may use, 1 or 2 (its outputs split into two groups)."""
-    try:
-        n = int(text.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"jobs = {text.strip()[:40]!r} is not a whole number") from None
-    if n not in (1, 2):
-        raise argparse.ArgumentTypeError(f"jobs = {n} is not 1 or 2")
-    return n
+def _whole_number(name, most):
+    """A whole-number flag ``--<name>`` from 1 to ``most``: ``--steps`` (continuation steps, at most
+    :data:`MAX_PATH_STEPS`) and ``--jobs`` (processes of ``cko fabricate``: its outputs split into two groups)."""
+    def parse(text):
+        try:
+            n = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text.strip()[:40]!r} is not a whole number") from None
+        if not 1 <= n <= most:
+            raise argparse.ArgumentTypeError(f"{name} = {n} is outside 1 .. {most}")
+        return n
+    return parse
 
 
 def _format_state(i, s):
@@ -298,7 +290,7 @@ def build_parser():
     fb.add_argument("--paper", help="paper of the print-and-fold PDF: A4 (default) or letter")
     fb.add_argument("--nozzle-mm", type=_number, help="the printer's nozzle: every printed feature of the solid at "
                     "least two nozzle widths (default 0.4 mm)")
-    fb.add_argument("--jobs", type=_jobs, help="processes to use: 2 makes the crease pattern and its files while "
+    fb.add_argument("--jobs", type=_whole_number("jobs", 2), help="processes to use: 2 makes the crease pattern and its files while "
                     "another process makes the solid (the same files); 1 one after the other (default: 2 where "
                     "two CPUs are available)")
     fb.set_defaults(run=_cmd_fabricate)
@@ -311,7 +303,7 @@ def build_parser():
                     help="K = k / EA of every fold line (default 0, the paper's truss model)")
     sm.add_argument("--ring-stiffness-ratio", type=_finite_number("ring-stiffness-ratio"), default=None,
                     help="axial stiffness of a ring edge over a crease's (default 1000)")
-    sm.add_argument("--steps", type=_steps, default=5000,
+    sm.add_argument("--steps", type=_whole_number("steps", MAX_PATH_STEPS), default=5000,
                     help="largest number of continuation steps of the compression path (default 5000)")
     sm.add_argument("--no-robustness", action="store_true",
                     help="skip the largest-K search and the sweeps of K and of the ring stiffness ratio")
